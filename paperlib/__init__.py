@@ -1,0 +1,38 @@
+"""paperlib: reproduce Pereira, Campos and Aguirre, *Improved control of visually
+observed robotic agents based on autoregressive model prediction*.
+
+Modules: ``paper`` (the paper's numbers), ``model`` (eq. 4 and eq. 5),
+``robot`` (the simulated robot), ``signals`` (PRBS, steps), ``identify``
+(delay, sampling time, LS/ELS, validation), ``rootlocus``, ``control``
+(PI, predictor, Smith predictor), ``whatif`` (batched sweeps), ``datasets``,
+``figures`` and ``summary``.
+"""
+
+import numpy as np
+
+from . import paper
+from .model import PAPER_MODEL, RobotModel
+
+__version__ = "0.1.0"
+__all__ = ["PAPER_MODEL", "RobotModel", "paper", "setup"]
+
+#: Seed every notebook starts from unless its parameters cell says otherwise.
+DEFAULT_SEED = 0
+
+
+def setup(dpi=100):
+    """One call at the top of every notebook: figure style and print options.
+
+    Uses the non-interactive style settings of :mod:`paperlib.figures`,
+    prints numpy arrays and pandas tables rounded to 4 decimals (so stored
+    outputs compare exactly under nbval) and returns the default seed.
+    """
+    import pandas as pd
+
+    from .figures import set_style
+
+    set_style(dpi=dpi)
+    np.set_printoptions(precision=4, suppress=True, linewidth=100)
+    pd.set_option("display.precision", 4)
+    pd.set_option("display.width", 100)
+    return DEFAULT_SEED

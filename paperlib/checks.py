@@ -1,0 +1,91 @@
+"""Validation of the data schema shared by every function of the package.
+
+A dataset is a :class:`pandas.DataFrame` with exactly the columns
+``t`` [s], ``u1``, ``u2`` [command units], ``x``, ``y`` [px] and
+``theta`` [rad, unwrapped], sampled uniformly in ``t``.
+"""
+
+import numpy as np
+import pandas as pd
+
+#: The columns of every dataset, in order.
+COLUMNS = ("t", "u1", "u2", "x", "y", "theta")
+#: Relative tolerance on the spacing of ``t`` before it counts as non-uniform.
+UNIFORM_RTOL = 1e-3
+
+
+class DataError(ValueError):
+    """A dataset that does not follow the schema; the message says how to fix it."""
+
+
+def validate_data(data, min_samples=3, name="data"):
+    """Check that ``data`` follows the schema and return it as float columns.
+
+    Parameters
+    ----------
+    data : pandas.DataFrame
+        Columns exactly ``t, u1, u2, x, y, theta`` (any order).
+    min_samples : int
+        Fewest rows accepted.
+    name : str
+        What to call the data in error messages.
+
+    Returns
+    -------
+    pandas.DataFrame
+        A copy with the columns in schema order and dtype float.
+
+    Raises
+    ------
+    DataError
+        Missing or unexpected columns, NaN or inf values, too few rows,
+        or time stamps that are not uniformly spaced.
+    """
+    if not isinstance(data, pd.DataFrame):
+        raise DataError(f"{name} must be a pandas DataFrame with columns {list(COLUMNS)}, "
+                        f"got {type(data).__name__}.")
+    missing = [c for c in COLUMNS if c not in data.columns]
+    extra = [c for c in data.columns if c not in COLUMNS]
+    if missing or extra:
+        raise DataError(
+            f"{name} has the wrong columns (missing {missing}, unexpected {extra}); "
+            f"rename or drop columns so that they are exactly {list(COLUMNS)}.")
+    if len(data) < min_samples:
+        raise DataError(f"{name} has {len(data)} samples, fewer than the {min_samples} needed; "
+                        "record a longer experiment.")
+    try:
+        values = data[list(COLUMNS)].to_numpy(dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise DataError(f"{name} has non-numeric values ({exc}); every column must be numeric.") \
+            from None
+    bad = ~np.isfinite(values)
+    if bad.any():
+        row, col = np.argwhere(bad)[0]
+        raise DataError(
+            f"{name} has {int(bad.sum())} NaN or infinite values (first in column "
+            f"'{COLUMNS[col]}', row {row}); drop or interpolate them before use.")
+    t = values[:, 0]
+    if len(t) >= 2:
+        steps = np.diff(t)
+        dt = np.median(steps)
+        if dt <= 0 or np.any(np.abs(steps - dt) > UNIFORM_RTOL * dt):
+            k = int(np.argmax(np.abs(steps - dt)))
+            raise DataError(
+                f"{name} has non-uniform time stamps (step {steps[k]:.6g} s at row {k + 1}, "
+                f"median {dt:.6g} s); resample to a constant sampling time first.")
+    return pd.DataFrame(values, columns=list(COLUMNS))
+
+
+def sampling_time(data):
+    """Sampling time [s] of a validated dataset (the median spacing of ``t``)."""
+    return float(np.median(np.diff(data["t"].to_numpy(dtype=float))))
+
+
+def check_delay(delay, n_samples):
+    """Check an input delay [samples] against the data length and return it as int."""
+    if int(delay) != delay or delay < 1:
+        raise ValueError(f"delay must be a whole number of samples >= 1, got {delay!r}.")
+    if delay >= n_samples:
+        raise ValueError(f"delay of {delay} samples is not smaller than the data "
+                         f"({n_samples} samples); use a shorter delay or more data.")
+    return int(delay)
