@@ -36,3 +36,13 @@ def setup(dpi=100):
     pd.set_option("display.precision", 4)
     pd.set_option("display.width", 100)
     return DEFAULT_SEED
+
+
+def versions():
+    """Versions of Python and of the libraries the results depend on, as a dict."""
+    import platform
+    from importlib.metadata import version
+
+    names = ["numpy", "scipy", "control", "pandas", "matplotlib"]
+    return {"python": platform.python_version(), "paperlib": __version__,
+            **{n: version(n) for n in names}}

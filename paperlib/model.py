@@ -207,7 +207,8 @@ class RobotModel:
             for c in OUTPUTS:
                 a1, a2, b1, b2 = self.coefficients[c]
                 factor = _input_factor(c, prev1["theta"])
-                new[c] = a1 * prev1[c] + a2 * prev2[c] + (b1 * u1[lagged] + b2 * u2[lagged]) * factor
+                drive = (b1 * u1[lagged] + b2 * u2[lagged]) * factor
+                new[c] = a1 * prev1[c] + a2 * prev2[c] + drive
             prev2, prev1 = prev1, new
         result = pd.DataFrame(np.nan, index=data.index, columns=["t", *OUTPUTS])
         result["t"] = clean["t"].to_numpy()

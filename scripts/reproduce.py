@@ -1,0 +1,63 @@
+"""Execute every notebook in order, write figures/ and figures/summary.md.
+
+    python scripts/reproduce.py              # run all; committed notebooks untouched
+    python scripts/reproduce.py --in-place   # run all and store their outputs (make notebooks)
+    python scripts/reproduce.py --only 03    # notebooks whose name starts with 03
+"""
+
+import argparse
+import shutil
+import sys
+import time
+from pathlib import Path
+
+import nbformat
+from nbclient import NotebookClient
+
+ROOT = Path(__file__).resolve().parent.parent
+NOTEBOOKS = ROOT / "notebooks"
+
+
+def execute(path, in_place):
+    """Run one notebook from a fresh kernel in notebooks/; return seconds taken."""
+    nb = nbformat.read(path, as_version=4)
+    client = NotebookClient(nb, timeout=300, kernel_name="python3",
+                            resources={"metadata": {"path": str(NOTEBOOKS)}})
+    start = time.perf_counter()
+    client.execute()
+    seconds = time.perf_counter() - start
+    if in_place:
+        nb.metadata.pop("widgets", None)
+        nbformat.write(nb, path)
+    return seconds
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--in-place", action="store_true",
+                        help="store the executed notebooks (refreshes what nbval compares)")
+    parser.add_argument("--only", default="", help="run only notebooks starting with this prefix")
+    args = parser.parse_args(argv)
+
+    sys.path.insert(0, str(ROOT))
+    from paperlib import summary
+    from paperlib.paths import figures_dir
+
+    paths = sorted(NOTEBOOKS.glob(f"{args.only}*.ipynb"))
+    if not paths:
+        raise SystemExit(f"no notebook in {NOTEBOOKS.name}/ starts with {args.only!r}")
+    if not args.only:
+        shutil.rmtree(figures_dir() / "summary", ignore_errors=True)  # no stale records
+    total = 0.0
+    for path in paths:
+        seconds = execute(path, args.in_place)
+        total += seconds
+        print(f"{path.name:45s} {seconds:6.1f} s", flush=True)
+    print(f"{'all notebooks':45s} {total:6.1f} s")
+    out = summary.write_markdown()
+    figures = sorted(p.name for p in figures_dir().glob("*.png"))
+    print(f"wrote {len(figures)} figures and {out.relative_to(ROOT)} in {figures_dir().name}/")
+
+
+if __name__ == "__main__":
+    main()
