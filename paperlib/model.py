@@ -112,6 +112,34 @@ class RobotModel:
         """Samples a recursion needs before its first output: ``max(2, delay)``."""
         return max(2, self.delay)
 
+    def dynamics(self):
+        """What each line says physically: its poles, time constant and steady rates.
+
+        The structure of eq. (4) is position = integral of a first-order
+        velocity, so each line has one pole near ``z = 1`` and one velocity pole.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Index ``x, y, theta``; columns ``pole_integrator`` and
+            ``pole_velocity`` (the roots of ``z^2 - a1 z - a2``, larger first),
+            ``time_constant_ms`` of the velocity pole, and ``rate_u1``,
+            ``rate_u2``: the steady change per sample per command unit
+            [px or rad per sample], ``b / (1 - pole_velocity)``.
+        """
+        rows = {}
+        for c in OUTPUTS:
+            a1, a2, b1, b2 = self.coefficients[c]
+            roots = np.roots([1.0, -a1, -a2])
+            roots = roots[np.argsort(-np.abs(roots))]
+            slow, fast = (np.real_if_close(r) for r in roots)
+            fast_real = float(np.real(fast))
+            tau = -self.dt / np.log(fast_real) * 1000 if 0 < fast_real < 1 else np.nan
+            rows[c] = dict(pole_integrator=float(np.real(slow)), pole_velocity=fast_real,
+                           time_constant_ms=tau, rate_u1=b1 / (1 - fast_real),
+                           rate_u2=b2 / (1 - fast_real))
+        return pd.DataFrame(rows).T
+
     # -------------------------------------------------------------- simulation
     def simulate(self, u1, u2, initial=None):
         """Run the model free, from the inputs alone.

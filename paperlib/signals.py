@@ -53,3 +53,28 @@ def step(n, amplitude, start=0):
     u = np.zeros(int(n))
     u[int(start):] = amplitude
     return u
+
+
+def piecewise(segments, dt):
+    """Commands held constant over segments, for scripted manoeuvres.
+
+    Parameters
+    ----------
+    segments : sequence of (duration, u1, u2)
+        Duration [s] and the two commands [command units] of each segment.
+    dt : float
+        Sampling time [s].
+
+    Returns
+    -------
+    u1, u2 : numpy.ndarray
+    """
+    if dt <= 0:
+        raise ValueError(f"dt must be a positive sampling time in seconds, got {dt!r}.")
+    counts = [int(round(duration / dt)) for duration, _, _ in segments]
+    if not segments or min(counts) < 1:
+        raise ValueError("every segment must last at least one sample; "
+                         "give durations in seconds, each >= dt.")
+    u1 = np.repeat([float(s[1]) for s in segments], counts)
+    u2 = np.repeat([float(s[2]) for s in segments], counts)
+    return u1, u2

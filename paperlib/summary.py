@@ -42,7 +42,7 @@ class Summary:
 
 
 def _cell(value):
-    if value is None or (isinstance(value, float) and value != value):
+    if value is None or value == "" or (isinstance(value, float) and value != value):
         return "-"
     return f"{value:g}" if isinstance(value, float) else str(value)
 
