@@ -14,7 +14,19 @@ from . import paper
 from .model import PAPER_MODEL, RobotModel
 
 __version__ = "0.1.0"
-__all__ = ["PAPER_MODEL", "RobotModel", "paper", "setup"]
+__all__ = ["PAPER_MODEL", "RobotModel", "paper", "setup", "versions"]
+
+#: Submodules reachable as attributes after ``import paperlib as pl`` (imported on first use).
+SUBMODULES = ("checks", "control", "datasets", "figures", "identify", "model", "paths", "robot",
+              "rootlocus", "signals", "summary", "whatif")
+
+
+def __getattr__(name):
+    if name in SUBMODULES:
+        import importlib
+
+        return importlib.import_module(f".{name}", __name__)
+    raise AttributeError(f"module 'paperlib' has no attribute {name!r}")
 
 #: Seed every notebook starts from unless its parameters cell says otherwise.
 DEFAULT_SEED = 0

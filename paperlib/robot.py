@@ -1,0 +1,649 @@
+"""A simulated robot observed by a camera: the plant the paper identified.
+
+This is a physical simulation, not eq. (5) with noise. One control period
+(27 ms) of :meth:`VirtualRobot.step` does what the real set-up does:
+
+1. The control host sends the command pair ``(u1, u2)`` (``u1`` right motor,
+   ``u2`` left motor), quantised to the 128 integer pulse-width levels
+   ``-64..63``. It reaches the robot after the network hop and the R/C
+   transmitter (:attr:`RobotParams.network_latency`,
+   :attr:`RobotParams.transmitter_latency`).
+2. Each servo is a speed-commanded DC motor: its set-point, the rim speed
+   ``wheel_radius * servo_speed_per_unit * u``, is followed with a first-order
+   lag (:attr:`RobotParams.servo_time_constant`) and the wheel pushes the body
+   with a force ``motor_damping * (set-point - wheel ground speed)``, which
+   is the back-EMF of a DC motor seen at the wheel.
+3. The body (mass, yaw inertia, wheel base) is a differential drive with
+   viscous and Coulomb friction at the ball bearings, integrated in
+   continuous time with a fine step (1 ms): the linear velocity dynamics are
+   integrated exactly over each step, the pose with the midpoint rule. The
+   robot, a 7.5 cm cube, stays inside the field walls; a collision reverses
+   the velocity component normal to the wall times a small restitution (the
+   wheels do not slip sideways, so only the forward speed changes).
+4. A camera above the field takes a frame every 25 ms (40 frames/s). A frame
+   shows the pose at its capture instant, in pixels (x to the right, y
+   *down*, different scales in x and y), with Gaussian position noise,
+   rounded to 1 px, and the heading with Gaussian noise, unwrapped. It
+   reaches the control host :attr:`RobotParams.camera_latency` after the
+   capture (acquisition and image processing).
+5. At each 27 ms control sample the host uses the latest frame that has
+   *arrived*. The measurement it gets is what :meth:`VirtualRobot.step`
+   returns.
+
+The coordinates are those of the image: x and y in pixels with y pointing
+down and theta measured from the x axis towards the y axis. Seen from above
+this is clockwise, so driving the right wheel forward (``u1 > 0``) turns the
+heading *negative*, as in eq. (5) (``b1T < 0``, ``b2T > 0``). The vision
+system reports the heading in metric (aspect-corrected) image axes, so
+``dx/dt = sx v cos(theta)`` and ``dy/dt = sy v sin(theta)``.
+
+Calibration of :data:`DEFAULT_PARAMS`. The servo's speed (892 rpm at the
+top command) and torque (0.186 kgf cm) fix the wheel's set-point speed and
+the motor damping; the mass then gives the forward time constant of the
+identified x pole (77 ms, pole 0.70 per 27 ms). The yaw inertia, wheel base,
+latencies, servo lag, camera scales and noise were then tuned so that
+:func:`paperlib.identify.fit_els` (10 iterations, ``d = 8``) on the shipped
+PRBS data lands within 0.03 of eq. (5) in a1, a2 and within 20 % in b, and
+:func:`paperlib.identify.estimate_delay` on the step response gives 216 ms
+(8 samples). The lags add up to 182.5 ms before the robot starts to move
+(camera 80 ms, network 20 ms, transmitter 62 ms, servo 8 ms, half a frame
+12.5 ms); the first pixel of motion shows 8 samples after the command.
+``data/README.md`` lists the identified values. The single-delay structure
+of eq. (4) does not fit the continuous physics exactly, so the identified
+poles and gains differ from the physical ones (yaw pole 0.43 physically,
+0.55 identified); plain least squares is biased further by the camera noise.
+"""
+
+import math
+from collections import deque
+from dataclasses import asdict, dataclass, fields, replace
+
+import numpy as np
+import pandas as pd
+
+from . import paper
+from .checks import COLUMNS
+
+#: Index of the measurement returned by :meth:`VirtualRobot.reset` and :meth:`VirtualRobot.step`.
+POSE = ("x", "y", "theta")
+
+
+@dataclass(frozen=True)
+class RobotParams:
+    """Every physical parameter of the simulated robot, camera and link.
+
+    Times are in seconds; latencies and periods must be whole multiples of
+    ``integration_step`` (the simulation runs on that time grid).
+
+    Parameters
+    ----------
+    mass : float
+        Mass of the robot [kg].
+    inertia : float
+        Moment of inertia about the vertical axis through the centre [kg m^2].
+    wheel_base : float
+        Distance between the two wheels' contact points [m].
+    wheel_radius : float
+        Wheel radius [m] (paper: 1.85 cm).
+    size : float
+        Side of the cube the robot fits in [m] (paper: 7.5 cm); used for the walls.
+    servo_speed_per_unit : float
+        No-load wheel angular speed per command unit [rad/s per unit]; the paper's
+        892 rpm at the top command 63 gives 1.48.
+    servo_gain_right, servo_gain_left : float
+        Relative gain of the right (``u1``) and left (``u2``) servo [-]: two
+        real servos are never identical.
+    servo_time_constant : float
+        First-order lag of the servo's speed set-point [s].
+    motor_damping : float
+        Force at the wheel per m/s of difference between the set-point rim speed
+        and the wheel's ground speed [N s/m] (the motor's torque-speed slope
+        divided by the squared wheel radius).
+    viscous_friction : float
+        Linear viscous friction of the bearings [N s/m].
+    angular_viscous_friction : float
+        Viscous friction torque against yawing [N m s/rad].
+    coulomb_friction : float
+        Coulomb (dry) friction force against moving [N].
+    angular_coulomb_friction : float
+        Coulomb (dry) friction torque against yawing [N m].
+    integration_step : float
+        Step of the continuous-time integration [s].
+    frame_rate : float
+        Camera frame rate [frames/s] (paper: 40).
+    frame_phase : float
+        Capture instant of the first frame after t = 0 [s], in ``[0, 1/frame_rate)``.
+    camera_latency : float
+        Time from a frame's capture to its arrival at the control host:
+        acquisition, transfer and image processing [s].
+    network_latency : float
+        TCP/IP hop from the control host to the transmitter [s].
+    transmitter_latency : float
+        R/C transmitter and receiver, until the servo gets the pulse [s].
+    control_period : float
+        Sampling time of the control loop [s] (paper: 27 ms).
+    px_per_m_x, px_per_m_y : float
+        Camera scale along the image x and y axes [px/m].
+    position_noise_px : float
+        Standard deviation of the Gaussian noise on x and y [px], before the
+        rounding to whole pixels.
+    heading_noise_rad : float
+        Standard deviation of the Gaussian noise on the heading [rad].
+    field_width_px, field_height_px : float
+        Inside size of the walled field [px]; x in ``[0, width]``, y in ``[0, height]``.
+    wall_restitution : float
+        Fraction of the normal velocity kept (reversed) after hitting a wall [-].
+    command_min, command_max : int
+        Saturation of the integer commands [command units] (paper: -64, 63).
+    """
+
+    mass: float = 0.095                    # kg
+    inertia: float = 1.8e-5                # kg m^2
+    wheel_base: float = 0.040              # m
+    wheel_radius: float = paper.WHEEL_RADIUS_CM / 100.0   # m
+    size: float = paper.ROBOT_SIZE_CM / 100.0             # m
+    servo_speed_per_unit: float = paper.SERVO_SPEED_RPM * 2 * math.pi / 60 / paper.COMMAND_MAX
+    servo_gain_right: float = 1.015        # -
+    servo_gain_left: float = 0.985         # -
+    servo_time_constant: float = 0.008     # s
+    motor_damping: float = 0.57            # N s/m
+    viscous_friction: float = 0.10         # N s/m
+    angular_viscous_friction: float = 1.0e-4   # N m s/rad
+    coulomb_friction: float = 0.005        # N
+    angular_coulomb_friction: float = 1.0e-5   # N m
+    integration_step: float = 0.001        # s
+    frame_rate: float = paper.FRAME_RATE_HZ    # frames/s
+    frame_phase: float = 0.0               # s
+    camera_latency: float = 0.080          # s
+    network_latency: float = 0.020         # s
+    transmitter_latency: float = 0.062     # s
+    control_period: float = paper.DT       # s
+    px_per_m_x: float = 520.0              # px/m
+    px_per_m_y: float = 430.0              # px/m
+    position_noise_px: float = 0.35        # px
+    heading_noise_rad: float = 0.02        # rad
+    field_width_px: float = 480.0          # px
+    field_height_px: float = 360.0         # px
+    wall_restitution: float = 0.2          # -
+    command_min: int = paper.COMMAND_MIN   # command units
+    command_max: int = paper.COMMAND_MAX   # command units
+
+    def __post_init__(self):
+        positive = ("mass", "inertia", "wheel_base", "wheel_radius", "size",
+                    "servo_speed_per_unit", "servo_gain_right", "servo_gain_left",
+                    "servo_time_constant", "motor_damping", "integration_step", "frame_rate",
+                    "control_period", "px_per_m_x", "px_per_m_y", "field_width_px",
+                    "field_height_px")
+        for name in positive:
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                raise ValueError(f"RobotParams.{name} must be a positive finite number, "
+                                 f"got {value!r}; give it in the units of its docstring.")
+        non_negative = ("viscous_friction", "angular_viscous_friction", "coulomb_friction",
+                        "angular_coulomb_friction", "frame_phase", "camera_latency",
+                        "network_latency", "transmitter_latency", "position_noise_px",
+                        "heading_noise_rad", "wall_restitution")
+        for name in non_negative:
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
+                raise ValueError(f"RobotParams.{name} must be a finite number >= 0, "
+                                 f"got {value!r}; use 0 to switch the effect off.")
+        if self.wall_restitution > 1:
+            raise ValueError(f"RobotParams.wall_restitution must lie in [0, 1], got "
+                             f"{self.wall_restitution!r}; 0 stops at the wall, 1 bounces fully.")
+        if self.frame_phase >= 1.0 / self.frame_rate:
+            raise ValueError(f"RobotParams.frame_phase ({self.frame_phase} s) must be smaller "
+                             f"than the frame period {1.0 / self.frame_rate} s.")
+        for name in ("frame_phase", "camera_latency", "network_latency", "transmitter_latency",
+                     "control_period"):
+            self._ticks(getattr(self, name), name)
+        self._ticks(1.0 / self.frame_rate, "1/frame_rate")
+        if int(self.command_min) != self.command_min or int(self.command_max) != self.command_max \
+                or self.command_min >= 0 or self.command_max <= 0:
+            raise ValueError(f"command limits must be integers with command_min < 0 < command_max, "
+                             f"got {self.command_min!r}, {self.command_max!r}.")
+        if self.size * max(self.px_per_m_x, self.px_per_m_y) * math.sqrt(2) >= \
+                min(self.field_width_px, self.field_height_px):
+            raise ValueError("the field is too small for the robot; enlarge field_width_px and "
+                             "field_height_px or shrink size.")
+
+    def _ticks(self, seconds, name):
+        """``seconds`` as a whole number of integration steps (ValueError otherwise)."""
+        ticks = seconds / self.integration_step
+        if abs(ticks - round(ticks)) > 1e-6:
+            raise ValueError(f"{name} = {seconds} s is not a whole multiple of the integration "
+                             f"step {self.integration_step} s; round it or change the step.")
+        return int(round(ticks))
+
+    @property
+    def field_px(self):
+        """Field size ``(width, height)`` [px]."""
+        return (self.field_width_px, self.field_height_px)
+
+    @property
+    def nominal_dead_time(self):
+        """Sum of the lags between a command and its first visible effect [s].
+
+        Camera latency + network + transmitter + servo time constant + the mean
+        age of the latest frame at a control sample (half a frame period).
+        """
+        return (self.camera_latency + self.network_latency + self.transmitter_latency
+                + self.servo_time_constant + 0.5 / self.frame_rate)
+
+    @property
+    def linear_time_constant(self):
+        """Time constant of the forward speed, ``m / (2 c_m + c_v)`` [s]."""
+        return self.mass / (2 * self.motor_damping + self.viscous_friction)
+
+    @property
+    def yaw_time_constant(self):
+        """Time constant of the yaw rate, ``J / (c_m L^2 / 2 + c_w)`` [s]."""
+        return self.inertia / (self.motor_damping * self.wheel_base ** 2 / 2
+                               + self.angular_viscous_friction)
+
+    @property
+    def stall_force(self):
+        """Force of one wheel held still at the top command [N] (times the wheel radius
+        it is the servo's stall torque; the paper's servo gives 0.186 kgf cm = 0.018 N m)."""
+        return self.motor_damping * self.wheel_radius * self.servo_speed_per_unit \
+            * self.command_max
+
+    def steady_speed_px(self, command=1.0):
+        """Steady straight-line speed [px/s along x] for ``u1 = u2 = command``.
+
+        Ignores the servo gain mismatch (the average servo is used).
+
+        Parameters
+        ----------
+        command : float
+            Command on both wheels [command units].
+
+        Returns
+        -------
+        float
+            Speed [px/s].
+        """
+        rim = self.wheel_radius * self.servo_speed_per_unit * abs(command)
+        drive = self.motor_damping * rim * (self.servo_gain_right + self.servo_gain_left)
+        v = max(drive - self.coulomb_friction, 0.0) / (2 * self.motor_damping
+                                                        + self.viscous_friction)
+        v = math.copysign(v, command)
+        return v * self.px_per_m_x
+
+    def to_dict(self):
+        """The parameters as a plain dict (for JSON sidecars)."""
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, values):
+        """Build from a dict such as :meth:`to_dict` returns (unknown keys raise ValueError)."""
+        names = {f.name for f in fields(cls)}
+        unknown = set(values) - names
+        if unknown:
+            raise ValueError(f"unknown RobotParams fields {sorted(unknown)}; valid fields are "
+                             f"{sorted(names)}.")
+        return cls(**values)
+
+    def with_changes(self, **changes):
+        """A copy with some fields changed (``dataclasses.replace``)."""
+        return replace(self, **changes)
+
+
+#: The calibrated robot (see the module docstring).
+DEFAULT_PARAMS = RobotParams()
+
+
+def quantise_command(u, params=DEFAULT_PARAMS):
+    """Commands as the transmitter sends them: nearest integer, saturated.
+
+    Parameters
+    ----------
+    u : float or array_like
+        Requested command [command units].
+    params : RobotParams
+        Supplies ``command_min`` and ``command_max``.
+
+    Returns
+    -------
+    float or numpy.ndarray
+        ``clip(rint(u), command_min, command_max)`` (halves round to even).
+    """
+    q = np.clip(np.rint(np.asarray(u, dtype=float)), params.command_min, params.command_max)
+    return float(q) if q.ndim == 0 else q
+
+
+def _wrap(angle):
+    """Angle wrapped to ``[-pi, pi)`` [rad]."""
+    return (angle + math.pi) % (2 * math.pi) - math.pi
+
+
+class VirtualRobot:
+    """The simulated robot with its camera, run one control sample at a time.
+
+    Parameters
+    ----------
+    params : RobotParams, optional
+        Physical parameters; :data:`DEFAULT_PARAMS` when omitted.
+    seed : int
+        Seed of the camera noise (position and heading). The same seed gives
+        bit-identical measurements.
+
+    Attributes
+    ----------
+    dt : float
+        Control period [s].
+    collisions : int
+        Wall collisions (new contacts with a wall) since the last :meth:`reset`.
+    k : int
+        Index of the current control sample (0 after :meth:`reset`).
+
+    Examples
+    --------
+    >>> robot = VirtualRobot(seed=1)
+    >>> m0 = robot.reset({"x": 200, "y": 150, "theta": 0.0})
+    >>> m1 = robot.step(10, 10)          # measurement at sample 1
+    >>> data = robot.run([10] * 100, [10] * 100)
+    """
+
+    def __init__(self, params=None, seed=0):
+        if params is None:
+            params = DEFAULT_PARAMS
+        if not isinstance(params, RobotParams):
+            raise ValueError(f"params must be a RobotParams, got {type(params).__name__}; "
+                             "build one with RobotParams(...) or DEFAULT_PARAMS.with_changes().")
+        self.params = params
+        self.seed = seed
+        self.dt = params.control_period
+        self._prepare()
+        self.reset()
+
+    # -- set-up ---------------------------------------------------------------------------
+    def _prepare(self):
+        """Time grid and exact per-step decay factors (constant for given params)."""
+        p = self.params
+        h = p.integration_step
+        self._h = h
+        self._period_ticks = p._ticks(p.control_period, "control_period")
+        self._frame_ticks = p._ticks(1.0 / p.frame_rate, "1/frame_rate")
+        self._phase_ticks = p._ticks(p.frame_phase, "frame_phase")
+        self._camera_ticks = p._ticks(p.camera_latency, "camera_latency")
+        self._link_ticks = (p._ticks(p.network_latency, "network_latency")
+                            + p._ticks(p.transmitter_latency, "transmitter_latency"))
+        # servo set-point lag, exact for a constant command over one step
+        self._servo_decay = math.exp(-h / p.servo_time_constant)
+        # linear velocity: m dv/dt = c_m (r_R + r_L) - (2 c_m + c_v) v - Fc sgn v
+        self._lin_damping = 2 * p.motor_damping + p.viscous_friction
+        self._lin_decay = math.exp(-h * self._lin_damping / p.mass)
+        # yaw rate: J dw/dt = c_m L/2 (r_L - r_R) - (c_m L^2/2 + c_w) w - Tc sgn w + torque
+        self._ang_damping = p.motor_damping * p.wheel_base ** 2 / 2 + p.angular_viscous_friction
+        self._ang_decay = math.exp(-h * self._ang_damping / p.inertia)
+        self._rim_per_unit = p.wheel_radius * p.servo_speed_per_unit
+        self._width_m = p.field_width_px / p.px_per_m_x
+        self._height_m = p.field_height_px / p.px_per_m_y
+
+    # -- public interface -----------------------------------------------------------------
+    def reset(self, initial=None, seed=None):
+        """Put the robot at rest at ``initial`` and restart the camera noise.
+
+        Parameters
+        ----------
+        initial : mapping, optional
+            Initial pose: ``x``, ``y`` [px], ``theta`` [rad]; missing keys default
+            to the field centre and heading 0.
+        seed : int, optional
+            Seed of the camera noise; the robot's ``seed`` when omitted.
+
+        Returns
+        -------
+        pandas.Series
+            The measurement at sample 0, index ``[x, y, theta]``: a frame of the
+            robot at rest (the camera was already running before t = 0).
+        """
+        p = self.params
+        start = {"x": p.field_width_px / 2, "y": p.field_height_px / 2, "theta": 0.0}
+        if initial is not None:
+            unknown = set(initial) - set(start)
+            if unknown:
+                raise ValueError(f"initial has unknown keys {sorted(unknown)}; "
+                                 f"use some of {list(POSE)}.")
+            start.update({key: float(value) for key, value in dict(initial).items()})
+        if not all(math.isfinite(v) for v in start.values()):
+            raise ValueError(f"initial pose must be finite, got {start}.")
+        self._rng = np.random.default_rng(self.seed if seed is None else seed)
+        self._X = start["x"] / p.px_per_m_x          # m, image x axis
+        self._Y = start["y"] / p.px_per_m_y          # m, image y axis (down)
+        self._theta = start["theta"]                 # rad, image convention
+        hx, hy = self._half_extent(self._theta)
+        if not (hx <= self._X <= self._width_m - hx and hy <= self._Y <= self._height_m - hy):
+            raise ValueError(
+                f"initial pose ({start['x']:.1f}, {start['y']:.1f}) px puts the robot outside "
+                f"the {p.field_width_px:g} x {p.field_height_px:g} px field; keep it at least "
+                f"{hx * p.px_per_m_x:.1f} px from the side walls and {hy * p.px_per_m_y:.1f} px "
+                "from the top and bottom walls.")
+        self._v = 0.0            # forward speed [m/s]
+        self._w = 0.0            # yaw rate [rad/s], image convention
+        self._rim_R = 0.0        # servo set-point rim speeds after the servo lag [m/s]
+        self._rim_L = 0.0
+        self._tick = 0
+        self.k = 0
+        self.collisions = 0
+        self._contact = [False, False, False, False]   # left, right, top, bottom walls
+        # commands on their way to the robot: (arrival tick, right rim, left rim) [m/s]
+        self._commands = deque()
+        self._cmd_R = 0.0
+        self._cmd_L = 0.0
+        self._torque = 0.0
+        # frames on their way to the host: (arrival tick, x, y, theta)
+        self._frames = deque()
+        self._last_theta = self._theta
+        self._measurement = None
+        self._next_frame = self._phase_ticks - self._frame_ticks * (
+            (self._camera_ticks + self._phase_ticks) // self._frame_ticks + 1)
+        while self._next_frame <= 0:             # frames of the robot at rest before t = 0
+            self._capture(self._next_frame)
+            self._next_frame += self._frame_ticks
+        self._measurement = self._receive()
+        return pd.Series(self._measurement, index=list(POSE), dtype=float)
+
+    def step(self, u1, u2, torque=0.0):
+        """Send one command pair, simulate one control period, return the new measurement.
+
+        Parameters
+        ----------
+        u1, u2 : float
+            Commands of the right and left motor at the current sample
+            [command units]; quantised to integers and saturated to
+            ``[command_min, command_max]``.
+        torque : float
+            External disturbance torque about the vertical axis applied to the
+            body during this control period [N m], positive in the direction of
+            increasing theta (image convention). It acts at once, without the
+            link delay (a push on the robot, not a command). 0.01 N m is about a
+            third of the torque of opposite commands of 10.
+
+        Returns
+        -------
+        pandas.Series
+            Index ``[x, y, theta]``: the measurement the vision system delivers
+            at the next control sample (``x, y`` in px rounded to whole pixels,
+            ``theta`` in rad, unwrapped).
+        """
+        return pd.Series(self._step(u1, u2, torque), index=list(POSE), dtype=float)
+
+    def run(self, u1, u2, initial=None, seed=None):
+        """Open-loop experiment: :meth:`reset`, then :meth:`step` for every sample.
+
+        Parameters
+        ----------
+        u1, u2 : array_like
+            Command sequences of the right and left motor [command units], same length n.
+        initial : mapping, optional
+            Initial pose ``x, y`` [px], ``theta`` [rad] (see :meth:`reset`).
+        seed : int, optional
+            Seed of the camera noise; the robot's ``seed`` when omitted.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Columns ``t, u1, u2, x, y, theta``, n rows; row k holds the time
+            ``k * dt`` [s], the (quantised, saturated) commands sent at sample k
+            and the measurement at sample k, so ``x_k`` responds to ``u_{k-d}``.
+        """
+        u1 = np.asarray(u1, dtype=float)
+        u2 = np.asarray(u2, dtype=float)
+        if u1.ndim != 1 or u1.shape != u2.shape or len(u1) == 0:
+            raise ValueError(f"u1 and u2 must be 1-D sequences of the same non-zero length, "
+                             f"got shapes {u1.shape} and {u2.shape}.")
+        if not (np.isfinite(u1).all() and np.isfinite(u2).all()):
+            raise ValueError("u1 and u2 contain NaN or inf; give finite commands.")
+        u1 = quantise_command(u1, self.params)
+        u2 = quantise_command(u2, self.params)
+        n = len(u1)
+        pose = np.empty((n, 3))
+        pose[0] = self.reset(initial, seed).to_numpy()
+        for k in range(n - 1):
+            pose[k + 1] = self._step(u1[k], u2[k], 0.0)
+        data = np.column_stack([np.arange(n) * self.dt, u1, u2, pose])
+        return pd.DataFrame(data, columns=list(COLUMNS))
+
+    def true_pose(self):
+        """The robot's actual pose now, without camera delay or noise: ``x, y`` [px], ``theta``."""
+        p = self.params
+        return pd.Series([self._X * p.px_per_m_x, self._Y * p.px_per_m_y, self._theta],
+                         index=list(POSE), dtype=float)
+
+    # -- the simulation ---------------------------------------------------------------------
+    def _step(self, u1, u2, torque):
+        """One control period; returns the measurement tuple at the next sample."""
+        u1 = float(u1)
+        u2 = float(u2)
+        torque = float(torque)
+        if not (math.isfinite(u1) and math.isfinite(u2) and math.isfinite(torque)):
+            raise ValueError(f"commands and torque must be finite, got u1={u1}, u2={u2}, "
+                             f"torque={torque}.")
+        p = self.params
+        q1 = min(max(float(round(u1)), p.command_min), p.command_max)   # half to even
+        q2 = min(max(float(round(u2)), p.command_min), p.command_max)
+        rim = self._rim_per_unit
+        self._commands.append((self._tick + self._link_ticks,
+                               rim * p.servo_gain_right * q1, rim * p.servo_gain_left * q2))
+        self._torque = torque
+        end = self._tick + self._period_ticks
+        while self._tick < end:
+            while self._commands and self._commands[0][0] <= self._tick:
+                _, self._cmd_R, self._cmd_L = self._commands.popleft()
+            self._integrate()
+            self._tick += 1
+            if self._tick == self._next_frame:
+                self._capture(self._tick)
+                self._next_frame += self._frame_ticks
+        self.k += 1
+        self._measurement = self._receive()
+        return self._measurement
+
+    def _integrate(self):
+        """Advance the continuous-time state by one integration step.
+
+        Hand-written because no library integrates a hybrid system (dead time,
+        sticking friction, wall impacts) at this cost: the linear parts are
+        integrated exactly for inputs held over the step, the pose by the
+        midpoint rule.
+        """
+        p = self.params
+        h = self._h
+        a = self._servo_decay
+        rim_R = self._rim_R * a + self._cmd_R * (1 - a)
+        rim_L = self._rim_L * a + self._cmd_L * (1 - a)
+        mean_R = 0.5 * (self._rim_R + rim_R)
+        mean_L = 0.5 * (self._rim_L + rim_L)
+        self._rim_R, self._rim_L = rim_R, rim_L
+        drive = p.motor_damping * (mean_R + mean_L)                       # N
+        v = _first_order(self._v, drive, p.coulomb_friction, self._lin_damping, self._lin_decay)
+        turn = p.motor_damping * p.wheel_base / 2 * (mean_L - mean_R) + self._torque   # N m
+        w = _first_order(self._w, turn, p.angular_coulomb_friction, self._ang_damping,
+                         self._ang_decay)
+        v_mid = 0.5 * (self._v + v)
+        turned = 0.5 * h * (self._w + w)
+        theta_mid = self._theta + 0.5 * turned
+        self._theta += turned
+        self._X += h * v_mid * math.cos(theta_mid)
+        self._Y += h * v_mid * math.sin(theta_mid)
+        self._v, self._w = v, w
+        self._walls()
+
+    def _half_extent(self, theta):
+        """Half extent [m] of the rotated square along the x and y axes."""
+        half = 0.5 * self.params.size * (abs(math.cos(theta)) + abs(math.sin(theta)))
+        return half, half
+
+    def _walls(self):
+        """Keep the robot inside the field; a new contact moving into a wall is a collision.
+
+        The wheels do not slip sideways, so the impulse of the wall changes only
+        the forward speed: ``v <- v (1 - (1 + e) n_h^2)`` with ``n_h`` the
+        component of the heading along the wall normal and ``e`` the restitution.
+        """
+        e = self.params.wall_restitution
+        hx, hy = self._half_extent(self._theta)
+        c, s = math.cos(self._theta), math.sin(self._theta)
+        checks = ((self._X < hx, c < 0, 0), (self._X > self._width_m - hx, c > 0, 1),
+                  (self._Y < hy, s < 0, 2), (self._Y > self._height_m - hy, s > 0, 3))
+        for outside, heading_out, wall in checks:
+            if not outside:
+                self._contact[wall] = False
+                continue
+            if wall == 0:
+                self._X = hx
+            elif wall == 1:
+                self._X = self._width_m - hx
+            elif wall == 2:
+                self._Y = hy
+            else:
+                self._Y = self._height_m - hy
+            normal = c if wall < 2 else s
+            if (self._v > 0) == heading_out and self._v != 0:    # moving into the wall
+                self._v *= 1 - (1 + e) * normal * normal
+                if not self._contact[wall]:
+                    self.collisions += 1
+            self._contact[wall] = True
+
+    def _capture(self, tick):
+        """Take a frame at ``tick``: noisy, rounded pixels and a noisy unwrapped heading."""
+        p = self.params
+        noise = self._rng.standard_normal(3)
+        x = round(self._X * p.px_per_m_x + p.position_noise_px * noise[0])
+        y = round(self._Y * p.px_per_m_y + p.position_noise_px * noise[1])
+        # the vision system measures the heading modulo 2 pi and unwraps it
+        wrapped = _wrap(self._theta + p.heading_noise_rad * noise[2])
+        theta = self._last_theta + _wrap(wrapped - self._last_theta)
+        self._last_theta = theta
+        self._frames.append((tick + self._camera_ticks, float(x), float(y), theta))
+
+    def _receive(self):
+        """The latest frame that has arrived at the control host by now."""
+        latest = None
+        while self._frames and self._frames[0][0] <= self._tick:
+            latest = self._frames.popleft()
+        if latest is None:
+            return self._measurement
+        return latest[1:]
+
+
+def _first_order(x, force, coulomb, damping, decay):
+    """Exact step of ``M dx/dt = force - damping x - coulomb sgn(x)`` with sticking.
+
+    ``decay = exp(-h damping / M)``. A body at rest stays at rest while
+    ``|force| <= coulomb``; a body whose speed would cross zero stops there
+    unless the force can overcome the dry friction.
+    """
+    if x == 0.0:
+        if abs(force) <= coulomb:
+            return 0.0
+        return math.copysign(abs(force) - coulomb, force) / damping * (1 - decay)
+    sign = 1.0 if x > 0 else -1.0
+    new = x * decay + (force - coulomb * sign) / damping * (1 - decay)
+    if new * sign < 0:              # crossed zero within the step
+        if abs(force) <= coulomb:
+            return 0.0
+        return math.copysign(abs(force) - coulomb, force) / damping * (1 - decay)
+    return new
