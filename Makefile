@@ -43,7 +43,7 @@ data: venv
 	$(BIN)/python -m paperlib.datasets
 
 benchmarks: venv
-	$(BIN)/python -m pip install --quiet -r benchmarks/requirements.txt
+	$(BIN)/python -m pip install --quiet --no-deps -r benchmarks/requirements.txt
 	$(BIN)/python benchmarks/bench_identify.py
 	$(BIN)/python benchmarks/bench_whatif.py
 
