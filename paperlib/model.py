@@ -168,11 +168,12 @@ class RobotModel:
             raise ValueError("u1 and u2 contain NaN or inf; commands must be finite.")
         start = {"x": 0.0, "y": 0.0, "theta": 0.0}
         if initial is not None:
+            initial = dict(initial)        # a dict or a pandas Series indexed x, y, theta
             unknown = set(initial) - set(start)
             if unknown:
                 raise ValueError(f"initial has unknown keys {sorted(unknown)}; "
                                  "use 'x', 'y' and 'theta'.")
-            start.update({k: float(v) for k, v in dict(initial).items()})
+            start.update({k: float(v) for k, v in initial.items()})
         n, d = len(u1), self.delay
         # inputs delayed by d samples, zero before the record starts
         u1d = np.concatenate([np.zeros(d), u1])[:n]

@@ -8,5 +8,6 @@ section; everything public is re-exported here.
 
 from .common import save, set_style
 from .records import field_view, record_panels
+from .system import manoeuvre
 
-__all__ = ["field_view", "record_panels", "save", "set_style"]
+__all__ = ["field_view", "manoeuvre", "record_panels", "save", "set_style"]
