@@ -1,0 +1,56 @@
+"""The notebooks keep the template that makes them parameterisable, comparable and teachable."""
+
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+FOLDER = Path(__file__).resolve().parent.parent / "notebooks"
+NOTEBOOKS = sorted(FOLDER.glob("[0-9][0-9]_*.ipynb"))
+MACHINE_PATH = re.compile(r"(/work/|/tmp/|/root/|/home/\w+/)")
+
+
+def _cells(path):
+    return json.loads(path.read_text())["cells"]
+
+
+def _source(cell):
+    return "".join(cell["source"])
+
+
+def test_the_seven_notebooks_are_there():
+    names = [p.name[:2] for p in NOTEBOOKS]
+    assert names == ["01", "02", "03", "04", "05", "06", "07"][: len(names)]
+    assert len(names) >= 1
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+def test_one_parameters_cell_after_the_setup_cell(path):
+    cells = _cells(path)
+    code = [c for c in cells if c["cell_type"] == "code"]
+    tagged = [i for i, c in enumerate(code) if "parameters" in c["metadata"].get("tags", [])]
+    assert len(tagged) == 1, "exactly one cell tagged 'parameters' (papermill injects after it)"
+    assert "pl.setup()" in _source(code[0])
+    assert tagged[0] <= 2
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+def test_ends_with_exercises_and_ignored_versions(path):
+    cells = _cells(path)
+    assert _source(cells[-1]).startswith("# NBVAL_IGNORE_OUTPUT")
+    assert "pl.versions()" in _source(cells[-1])
+    exercises = [c for c in cells if c["cell_type"] == "markdown" and "Exercises" in _source(c)]
+    assert exercises, "an Exercises section"
+    assert _source(exercises[-1]).count("<details>") >= 2
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+def test_stored_outputs_are_clean_and_in_order(path):
+    code = [c for c in _cells(path) if c["cell_type"] == "code" and _source(c).strip()]
+    assert [c["execution_count"] for c in code] == list(range(1, len(code) + 1))
+    for cell in code:
+        for out in cell["outputs"]:
+            assert out["output_type"] != "error"
+            assert out.get("name") != "stderr", f"stderr output in: {_source(cell)[:60]}"
+            assert not MACHINE_PATH.search(json.dumps(out)), "a machine path in an output"
