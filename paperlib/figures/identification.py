@@ -1,0 +1,406 @@
+"""Figures of section 3: the step response and its dead time (Fig. 4), PRBS against a step,
+the sampling-time rule, the PRBS data (Fig. 5), ELS convergence, validation and residual tests,
+and the three experiments of section 3.1."""
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.ticker import MaxNLocator
+from scipy import signal
+
+from .. import paper
+from ..model import OUTPUTS
+from ..paths import figures_dir
+from .common import save
+from .records import record_panels
+
+_LABELS = {"x": "x [px]", "y": "y [px]", "theta": r"$\theta$ [rad]"}
+
+
+def save_and_show(fig, name):
+    """Save a figure to ``figures/<name>.png`` and return that PNG for display in a notebook.
+
+    The matplotlib figure is closed, so a notebook shows the saved picture,
+    the same under any matplotlib backend (inline or Agg): the stored output
+    does not depend on how the notebook was run.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+    name : str
+        File name without extension.
+
+    Returns
+    -------
+    IPython.display.Image
+    """
+    from IPython.display import Image
+
+    filename = save(fig, name)
+    plt.close(fig)
+    return Image(filename=str(figures_dir() / filename))
+
+
+def _mark_dead_time(ax, step_time, dead_time, text=True):
+    onset = step_time + dead_time
+    ax.axvspan(step_time, onset, color="C3", alpha=0.12, linewidth=0)
+    ax.axvline(step_time, color="0.4", linewidth=0.8, linestyle=":")
+    ax.axvline(onset, color="C3", linewidth=0.9, linestyle="--")
+    if text:
+        ax.annotate(f"dead time {1000 * dead_time:.0f} ms", xy=(onset, 0.5),
+                    xycoords=("data", "axes fraction"), xytext=(6, 0),
+                    textcoords="offset points", color="C3", fontsize=8, va="center")
+
+
+def fig04_step_response(data, dead_time, t_max=2.5):
+    """Fig. 4: the step response on three stacked panels, the dead time marked.
+
+    Parameters
+    ----------
+    data : pandas.DataFrame
+        The step record (``t`` [s], ``u1, u2``, ``x, y`` [px], ``theta`` [rad]).
+    dead_time : float
+        Estimated dead time [s], drawn as a shaded band from the step to the onset.
+    t_max : float
+        Last time shown [s] (the paper: 2.5 s).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Axes: inputs, position, heading (shared time axis).
+    """
+    fig = record_panels(data, t_max=t_max, title="Step response (Fig. 4)")
+    u = data[["u1", "u2"]].to_numpy()
+    changed = np.flatnonzero(np.any(u != u[0], axis=1))
+    if len(changed) == 0:
+        raise ValueError("data contain no step in u1 or u2; pass a step-response record.")
+    step_time = float(data["t"].iloc[changed[0]])
+    for i, ax in enumerate(fig.axes):
+        _mark_dead_time(ax, step_time, dead_time, text=(i == 1))
+    fig.axes[0].set_ylim(-1, 1.6 * max(1.0, float(np.abs(u).max())))
+    return fig
+
+
+def dead_time_zoom(data, dead_time, column="x", pre_samples=None, band_sigmas=4.0, t_max=0.6):
+    """How to read the dead time by hand: the first second of one output, its noise band.
+
+    Parameters
+    ----------
+    data : pandas.DataFrame
+        The step record.
+    dead_time : float
+        Estimated dead time [s].
+    column : str
+        Output shown (``x``, ``y`` or ``theta``).
+    pre_samples : int, optional
+        Samples before the step used for the baseline (default: all of them).
+    band_sigmas : float
+        Half-width of the band in pre-step standard deviations.
+    t_max : float
+        Last time shown [s].
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    u = data[["u1", "u2"]].to_numpy()
+    changed = np.flatnonzero(np.any(u != u[0], axis=1))
+    if len(changed) == 0:
+        raise ValueError("data contain no step in u1 or u2; pass a step-response record.")
+    start = int(changed[0])
+    pre = data[column].iloc[:start] if pre_samples is None else \
+        data[column].iloc[start - pre_samples:start]
+    base, s = float(pre.mean()), float(pre.std(ddof=1))
+    shown = data[data["t"] <= t_max]
+    dev = shown[column] - base
+    fig, ax = plt.subplots(figsize=(6.5, 2.8))
+    ax.axhspan(-band_sigmas * s, band_sigmas * s, color="0.85",
+               label=f"pre-step mean ± {band_sigmas:g} std")
+    ax.plot(shown["t"], dev, "o-", markersize=3, label=f"{column} - pre-step mean")
+    _mark_dead_time(ax, float(data["t"].iloc[start]), dead_time)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(f"deviation of {_LABELS.get(column, column)}")
+    ax.legend(loc="lower left")
+    ax.set_xlim(0, t_max)
+    return fig
+
+
+def prbs_vs_step_spectra(prbs_signal, step_signal, dt, max_lag=40):
+    """Why PRBS: the two signals, their autocorrelations and their power spectra.
+
+    Parameters
+    ----------
+    prbs_signal, step_signal : array_like
+        Two inputs of the same length [command units].
+    dt : float
+        Sampling time [s].
+    max_lag : int
+        Largest lag of the autocorrelation [samples].
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Three axes: signals (the whole records), normalised autocorrelation of the
+        mean-removed signals, and one-sided power spectral density
+        (periodogram, dB re the largest value).
+    """
+    fig, axes = plt.subplots(1, 3, figsize=(9.5, 2.8))
+    for sig, name, style in ((prbs_signal, "PRBS", "-"), (step_signal, "step", "--")):
+        x = np.asarray(sig, dtype=float)
+        t = np.arange(len(x)) * dt
+        axes[0].step(t, x, where="post", linestyle=style, linewidth=0.8, label=name)
+        c = x - x.mean()
+        r = signal.correlate(c, c, mode="full", method="fft")[len(c) - 1:len(c) + max_lag]
+        axes[1].plot(np.arange(max_lag + 1) * dt, r / r[0], style, label=name)
+        f, p = signal.periodogram(x, fs=1 / dt, detrend="constant")
+        db = 10 * np.log10(np.maximum(p[1:], 1e-300) / p[1:].max())
+        axes[2].plot(f[1:], db, style, linewidth=0.8, label=name)
+    axes[0].set(xlabel="t [s]", ylabel="input [command]", title="signals")
+    axes[1].set(xlabel="lag [s]", ylabel="autocorrelation", title="autocorrelation")
+    axes[2].set(xlabel="frequency [Hz]", ylabel="power [dB]", title="power spectrum",
+                ylim=(-60, 5), xscale="log")
+    axes[1].legend()
+    fig.tight_layout()
+    return fig
+
+
+def sampling_time_plot(checks, T=paper.DT):
+    """The sampling-time rule of ref. [10]: autocorrelations, their first minima and the band.
+
+    Parameters
+    ----------
+    checks : dict
+        Signal name -> :class:`paperlib.identify.SamplingTimeCheck`.
+    T : float
+        Sampling time to place in the bands [s].
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One axes per signal (lags in ms) and a last one with the admissible
+        bands ``tau_m/20 .. tau_m/10`` [ms] and ``T``.
+    """
+    if not checks:
+        raise ValueError("checks is empty; pass {name: sampling_time_check(...)}.")
+    n = len(checks)
+    fig, axes = plt.subplots(1, n + 1, figsize=(3.2 * (n + 1), 2.8))
+    for ax, (name, c) in zip(axes, checks.items(), strict=False):
+        lag_ms = 1000 * c.lags
+        keep = lag_ms <= max(4 * 1000 * c.tau_m, 100)
+        ax.plot(lag_ms[keep], c.r_linear[keep], label="linear")
+        ax.plot(lag_ms[keep], c.r_squared[keep], "--", label="squared")
+        for tau, style in ((c.tau_linear, "C0"), (c.tau_squared, "C1")):
+            if np.isfinite(tau):
+                k = int(round(tau / (c.lags[1] - c.lags[0])))
+                value = c.r_linear[k] if style == "C0" else c.r_squared[k]
+                ax.plot(1000 * tau, value, "o", color=style)
+        ax.axvline(1000 * c.tau_m, color="0.3", linestyle=":", linewidth=0.9)
+        ax.set(title=f"{name}: tau_m = {1000 * c.tau_m:.0f} ms", xlabel="lag [ms]",
+               ylabel="autocorrelation")
+        ax.legend(loc="upper right")
+    band = axes[-1]
+    names = list(checks)
+    for i, name in enumerate(names):
+        c = checks[name]
+        band.plot([1000 * c.T_min, 1000 * c.T_max], [i, i], linewidth=6, color="C2",
+                  solid_capstyle="butt")
+    band.axvline(1000 * T, color="C3", linestyle="--", label=f"T = {1000 * T:.0f} ms")
+    band.set_yticks(range(len(names)), names)
+    band.set_ylim(-0.7, len(names) - 0.3)
+    band.set(xlabel="sampling time [ms]", title="tau_m/20 .. tau_m/10")
+    band.legend(loc="lower right")
+    fig.tight_layout()
+    return fig
+
+
+def fig05_prbs_data(data, t_max=30.0):
+    """Fig. 5: part of the PRBS data used for estimation (inputs, x and y, unwrapped theta).
+
+    Parameters
+    ----------
+    data : pandas.DataFrame
+        The PRBS record.
+    t_max : float
+        Last time shown [s] (the paper: 30 s).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    amp = float(np.abs(data[["u1", "u2"]].to_numpy()).max())
+    return record_panels(data, t_max=t_max, title="PRBS identification data (Fig. 5)",
+                         inputs_ylim=(-1.3 * amp, 1.3 * amp))
+
+
+def els_convergence(history, paper_coefficients=None, coefficients=("a1", "b1", "b2")):
+    """ELS iteration by iteration: each coefficient of each line against the iteration.
+
+    Parameters
+    ----------
+    history : pandas.DataFrame
+        ``RobotModel.history`` from :func:`paperlib.identify.fit_els`
+        (columns ``iteration, line, coefficient, value``; iteration 0 is LS).
+    paper_coefficients : pandas.DataFrame, optional
+        Eq. (5) (:data:`paperlib.paper.COEFFICIENTS`), drawn dashed.
+    coefficients : sequence of str
+        Rows of the grid.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        A grid: one row per coefficient, one column per line.
+    """
+    fig, axes = plt.subplots(len(coefficients), 3, figsize=(8.5, 1.9 * len(coefficients)),
+                             sharex=True, squeeze=False)
+    for i, name in enumerate(coefficients):
+        for j, line in enumerate(OUTPUTS):
+            ax = axes[i, j]
+            rows = history[(history["line"] == line) & (history["coefficient"] == name)]
+            ax.plot(rows["iteration"], rows["value"], "o-", markersize=3, label="ELS")
+            if paper_coefficients is not None:
+                ax.axhline(paper_coefficients.loc[name, line], color="C3", linestyle="--",
+                           linewidth=0.9, label="eq. (5)")
+            if i == 0:
+                ax.set_title(f"{line} line")
+            if j == 0:
+                ax.set_ylabel(name)
+            if i == len(coefficients) - 1:
+                ax.set_xlabel("iteration (0 = LS)")
+            ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    axes[0, 0].legend(loc="lower right")
+    fig.tight_layout()
+    return fig
+
+
+def validation_plot(data, one_step, free_run, t_max=None):
+    """Measured outputs of a validation record against the one-step and free-run predictions.
+
+    Parameters
+    ----------
+    data : pandas.DataFrame
+        The validation record.
+    one_step, free_run : pandas.DataFrame
+        Predictions with columns ``x, y, theta`` on the same index
+        (``model.predict(data, 1)`` and ``model.simulate(...)``).
+    t_max : float, optional
+        Last time shown [s].
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Three stacked axes (x, y, theta).
+    """
+    keep = np.ones(len(data), bool) if t_max is None else (data["t"] <= t_max).to_numpy()
+    t = data["t"].to_numpy()[keep]
+    fig, axes = plt.subplots(3, 1, sharex=True, figsize=(6.5, 5.2))
+    for ax, c in zip(axes, OUTPUTS, strict=True):
+        ax.plot(t, data[c].to_numpy()[keep], color="0.2", linewidth=1.2, label="measured")
+        ax.plot(t, one_step[c].to_numpy()[keep], ":", color="C0", label="one step ahead")
+        ax.plot(t, free_run[c].to_numpy()[keep], "--", color="C1", label="free run")
+        ax.set_ylabel(_LABELS[c])
+    axes[0].legend(loc="upper left", ncol=3)
+    axes[-1].set_xlabel("t [s]")
+    fig.align_ylabels(axes)
+    return fig
+
+
+def residual_tests_plot(corr, title=None):
+    """Residual autocorrelation and residual-input cross-correlation with the 95 % band.
+
+    Parameters
+    ----------
+    corr : paperlib.identify.ResidualCorrelations
+        Residuals ``x, y, theta``, inputs ``u1, u2``.
+    title : str, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Two rows by three columns: top the autocorrelations (lags >= 1), bottom
+        the cross-correlations with ``u1`` and ``u2`` (positive lags: the
+        input leads).
+    """
+    residuals = list(corr.auto.columns)
+    fig, axes = plt.subplots(2, len(residuals), figsize=(9.0, 4.4), squeeze=False)
+    for j, name in enumerate(residuals):
+        ax = axes[0, j]
+        lags = corr.auto.index.to_numpy()[1:]
+        ax.vlines(lags, 0, corr.auto[name].to_numpy()[1:], color="C0")
+        ax.set_title(f"{name}: autocorrelation")
+        ax = axes[1, j]
+        for k, (_, uname) in enumerate(c for c in corr.cross.columns if c[0] == name):
+            values = corr.cross[(name, uname)]
+            ax.plot(values.index, values.to_numpy(), "o-" if k == 0 else "s--", markersize=2.5,
+                    linewidth=0.8, label=uname)
+        ax.set_title(f"{name}: cross-correlation")
+        ax.set_xlabel("lag [samples]")
+        ax.legend(loc="upper left")
+    for ax in axes.ravel():
+        ax.axhspan(-corr.band, corr.band, color="C2", alpha=0.2, linewidth=0)
+        ax.axhline(0, color="0.3", linewidth=0.6)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
+def open_closed_loop_plot(table):
+    """Consideration 1: the turn-rate gain error of each seed, closed against open loop.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        Output of :func:`paperlib.experiments.open_closed_loop_study`.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One axes per method; bars of ``100 * gain_error`` [%] per seed.
+    """
+    methods = list(dict.fromkeys(table["method"]))
+    fig, axes = plt.subplots(1, len(methods), figsize=(3.4 * len(methods), 2.6), sharey=True,
+                             squeeze=False)
+    for ax, method in zip(axes[0], methods, strict=True):
+        part = table[table["method"] == method]
+        pivot = part.pivot_table(index="seed", columns="record", values="gain_error")
+        x = np.arange(len(pivot))
+        for k, record in enumerate(("open", "closed")):
+            ax.bar(x + (k - 0.5) * 0.38, 100 * pivot[record], width=0.38, label=record)
+        ax.axhline(0, color="0.3", linewidth=0.6)
+        ax.set_xticks(x, [f"seed {s}" for s in pivot.index])
+        ax.set_title(method.upper())
+    axes[0, 0].set_ylabel("turn-gain error [%]")
+    axes[0, 0].legend()
+    fig.tight_layout()
+    return fig
+
+
+def excitation_plot(summary):
+    """Considerations 2 and 3: collisions and identified gains against the PRBS amplitude.
+
+    Parameters
+    ----------
+    summary : pandas.DataFrame
+        Output of :func:`paperlib.experiments.excitation_summary`.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Three axes: collisions, speed gain (with walls, without, physical) and
+        turn gain (with and without walls).
+    """
+    a = summary.index.to_numpy()
+    fig, axes = plt.subplots(1, 3, figsize=(9.5, 2.7))
+    axes[0].plot(a, summary["collisions"], "o-")
+    axes[0].set(xlabel="PRBS amplitude", ylabel="collisions per record", title="collisions")
+    axes[1].plot(a, summary["speed_gain_walls"], "o-", label="with walls")
+    axes[1].plot(a, summary["speed_gain_free"], "s--", label="no walls")
+    axes[1].plot(a, summary["physical_speed_gain"], ":", color="0.3", label="physical")
+    axes[1].set(xlabel="PRBS amplitude", ylabel="px / sample / unit", title="x speed gain")
+    axes[1].legend()
+    axes[2].plot(a, summary["turn_gain_walls"], "o-", label="with walls")
+    axes[2].plot(a, summary["turn_gain_free"], "s--", label="no walls")
+    axes[2].set(xlabel="PRBS amplitude", ylabel="rad / sample / unit", title="turn gain")
+    for ax in axes:
+        ax.set_xticks(a, [f"{v:g}" for v in a])
+    fig.tight_layout()
+    return fig
