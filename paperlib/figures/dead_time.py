@@ -1,0 +1,225 @@
+"""Figures of notebook 04: root loci with and without the dead time (Figs. 6, 7),
+and the stability limit against the delay."""
+
+import math
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.patches import Rectangle
+
+from ..rootlocus import critical_gain, locus_branches, monic_theta_tf, poles_at_gain
+
+#: Locus gains per branch drawn by :func:`root_locus` (log-spaced around the critical gain).
+LOCUS_POINTS = 600
+
+
+def _locus_gains(sys, points=LOCUS_POINTS):
+    """Gains for a smooth locus: log-spaced from far below to far beyond the critical gain, a
+    linear grid up to twice the critical gain, the critical gain itself, and clusters at the
+    break-away gains (where two real branches meet and the poles move as the square root of
+    the gain, so an even grid leaves a visible corner)."""
+    k_c = critical_gain(sys)
+    scale = k_c if math.isfinite(k_c) else 1.0
+    gains = [np.geomspace(1e-7 * scale, 1e4 * scale, points), np.linspace(0.0, 2 * scale, points)]
+    if math.isfinite(k_c):
+        gains.append([k_c])
+    num = np.asarray(sys.num[0][0], dtype=float)
+    den = np.asarray(sys.den[0][0], dtype=float)
+    # break-away points: real roots of num den' - den num' (dK/dz = 0 with K = -den/num)
+    candidates = np.roots(np.polysub(np.polymul(num, np.polyder(den)),
+                                     np.polymul(den, np.polyder(num))))
+    offsets = np.r_[-np.geomspace(1e-1, 1e-8, 40), 0.0, np.geomspace(1e-8, 1e-1, 40)]
+    for z in candidates[np.abs(candidates.imag) < 1e-9].real:
+        k_b = -np.polyval(den, z) / np.polyval(num, z)
+        if np.isfinite(k_b) and k_b > 0:
+            gains.append(k_b * (1.0 + offsets))
+    return np.unique(np.concatenate([np.ravel(g) for g in gains]))
+
+
+def _velocity_pole(model):
+    """The theta line's velocity pole (0.564 for eq. 5)."""
+    return float(model.dynamics().loc["theta", "pole_velocity"])
+
+
+def _draw_locus(ax, sys, branches):
+    """Unit circle, branches, open-loop poles and zeros, critical poles, into ``ax``."""
+    k_c = branches.attrs["critical_gain"]
+    w = np.linspace(0, 2 * np.pi, 721)
+    ax.plot(np.cos(w), np.sin(w), color="0.55", linewidth=0.9, linestyle="--",
+            label="unit circle")
+    for i, (_, branch) in enumerate(branches.groupby("branch")):
+        ax.plot(branch["real"], branch["imag"], color="C0", linewidth=1.2,
+                label="locus, K from 0 up" if i == 0 else None)
+    poles = np.round(branches.attrs["poles"], 9)
+    unique, counts = np.unique(poles, return_counts=True)
+    ax.plot(unique.real, unique.imag, "x", color="k", markersize=8, markeredgewidth=1.6,
+            label="open-loop poles (K = 0)")
+    for p, n in zip(unique, counts, strict=True):
+        if n > 1:
+            ax.annotate(f"{n} poles", (p.real, p.imag), xytext=(6, 8), textcoords="offset points",
+                        fontsize=8)
+    zeros = branches.attrs["zeros"]
+    if zeros.size:
+        ax.plot(zeros.real, zeros.imag, "o", mfc="none", color="k", label="zeros")
+    if math.isfinite(k_c):
+        at_limit = poles_at_gain(sys, k_c)
+        on_circle = at_limit[np.abs(np.abs(at_limit) - 1) < 1e-6]
+        ax.plot(on_circle.real, on_circle.imag, "o", color="C3", markersize=6,
+                label=f"poles at the critical gain\nK = {k_c:.4f}")
+    ax.set_aspect("equal")
+    ax.set_xlabel("Re z")
+    ax.set_ylabel("Im z")
+
+
+def root_locus(sys, title=None, lim=1.1, zoom=None):
+    """Root locus of ``1 + K G(z) = 0`` with the unit circle and the critical gain marked.
+
+    The branches come from :func:`paperlib.rootlocus.locus_branches`
+    (python-control's ``root_locus_map``); open-loop poles are crosses
+    (a multiple pole is labelled with its multiplicity), zeros circles, and
+    the closed-loop poles on the unit circle at the critical gain
+    (:func:`paperlib.rootlocus.critical_gain`) filled dots.
+
+    Parameters
+    ----------
+    sys : control.TransferFunction
+        Discrete SISO open loop ``G`` (without the locus gain ``K``).
+    title : str, optional
+    lim : float
+        The view is ``-lim .. lim`` on both axes (the paper shows -1..1).
+    zoom : tuple of (float, float, float, float), optional
+        ``(re_min, re_max, im_min, im_max)`` of a magnified second panel,
+        outlined on the first.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        ``fig.axes[0]`` is the z plane (``Re z``, ``Im z``, equal aspect),
+        ``fig.axes[1]`` the magnified panel when ``zoom`` is given.
+
+    Raises
+    ------
+    ValueError
+        ``sys`` is continuous, or ``zoom`` is not four increasing limits.
+    """
+    if not sys.isdtime():
+        raise ValueError("root_locus draws the unit circle of a discrete system; give a "
+                         "transfer function with a sampling time, control.tf(num, den, dt).")
+    if zoom is not None:
+        zoom = tuple(float(v) for v in zoom)
+        if len(zoom) != 4 or not (zoom[0] < zoom[1] and zoom[2] < zoom[3]):
+            raise ValueError(f"zoom must be (re_min, re_max, im_min, im_max) with min < max, "
+                             f"got {zoom!r}.")
+    branches = locus_branches(sys, gains=_locus_gains(sys))
+    if zoom is None:
+        fig, ax = plt.subplots(figsize=(6.2, 4.0))
+        axes = [ax]
+    else:
+        fig, axes = plt.subplots(1, 2, figsize=(7.6, 4.2),
+                                 gridspec_kw={"width_ratios": [1, 0.62]})
+    ticks = np.arange(-np.floor(lim * 2) / 2, lim + 1e-9, 0.5)
+    for ax in axes:
+        _draw_locus(ax, sys, branches)
+    main = axes[0]
+    main.set_xlim(-lim, lim)
+    main.set_ylim(-lim, lim)
+    main.set_xticks(ticks)
+    main.set_yticks(ticks)
+    if zoom is None:
+        main.legend(loc="center left", bbox_to_anchor=(1.02, 0.5), fontsize=8)
+    else:
+        magnified = axes[1]
+        magnified.set_xlim(zoom[0], zoom[1])
+        magnified.set_ylim(zoom[2], zoom[3])
+        magnified.set_title("magnified", fontsize=9)
+        main.add_patch(Rectangle((zoom[0], zoom[2]), zoom[1] - zoom[0], zoom[3] - zoom[2],
+                                 fill=False, edgecolor="C1", linewidth=1.0))
+        for side in magnified.spines.values():
+            side.set_visible(True)
+            side.set_edgecolor("C1")
+        magnified.legend(loc="upper center", bbox_to_anchor=(0.5, -0.18), fontsize=7)
+    if title:
+        main.set_title(title)
+    fig.tight_layout()
+    return fig
+
+
+def fig6(model, extra_delay=1, zoom=(0.5, 1.06, -0.3, 0.3)):
+    """Fig. 6: root locus of eq. (6) with the dead time.
+
+    Parameters
+    ----------
+    model : paperlib.model.RobotModel
+    extra_delay : int
+        Samples added to the model's delay (1 gives the paper's ``z^-7`` for ``d = 8``).
+    zoom : tuple of float, optional
+        Region magnified beside the plane (see :func:`root_locus`); None for none.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    sys = monic_theta_tf(model, extra_delay=extra_delay)
+    n = model.delay + extra_delay - 2
+    p = _velocity_pole(model)
+    return root_locus(sys, title=rf"Fig. 6: with dead time, $z^{{-{n}}} / ((z-1)(z-{p:.3f}))$",
+                      zoom=zoom)
+
+
+def fig7(model):
+    """Fig. 7: root locus of eq. (6) without the dead time, ``1 / ((z - 1)(z - p))``.
+
+    The theta line with delay ``d = 2`` has no ``z^-n`` left: its ``z^-2``
+    is absorbed by the ``z^2`` of the denominator.
+
+    Parameters
+    ----------
+    model : paperlib.model.RobotModel
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    sys = monic_theta_tf(model.with_changes(delay=2))
+    p = _velocity_pole(model)
+    return root_locus(sys, title=rf"Fig. 7: without dead time, $1 / ((z-1)(z-{p:.3f}))$")
+
+
+def critical_gain_curve(table, marks=(), paper_points=()):
+    """The stability limit against the dead time (a table of
+    :func:`paperlib.analysis.critical_gain_vs_delay`).
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        Columns ``dead_time`` [samples] and ``critical_gain``.
+    marks : sequence of (int, str)
+        Dead times to mark on the curve, with a label each.
+    paper_points : sequence of (float, float, str)
+        ``(dead_time, gain, label)`` of values printed in the paper, drawn as stars.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One axes: dead time ``n`` of ``z^-n`` [samples] against the critical gain.
+    """
+    fig, ax = plt.subplots(figsize=(6.0, 3.4))
+    ax.plot(table["dead_time"], table["critical_gain"], "o-", color="C0", markersize=3.5,
+            label="critical gain (exact)")
+    by_n = table.set_index("dead_time")["critical_gain"]
+    for i, (n, label) in enumerate(marks):
+        k = by_n.loc[n]
+        color = f"C{i + 1}"
+        ax.plot([n], [k], "o", color=color, markersize=8, mfc="none", markeredgewidth=1.6)
+        # labels stacked down and to the right, so that their leader lines do not cross
+        ax.annotate(f"{label}: K = {k:.4f}", (n, k), xytext=(0.3 + 0.1 * i, 0.62 - 0.12 * i),
+                    textcoords="axes fraction", fontsize=8, color=color, va="center",
+                    arrowprops=dict(arrowstyle="-", color=color, linewidth=0.8, relpos=(0, 0.5),
+                                    shrinkA=2, shrinkB=5))
+    for j, (n, k, label) in enumerate(paper_points):
+        ax.plot([n], [k], "*", color="k", markersize=9, label=label if j == 0 else None)
+    ax.set_xlabel(r"dead time $n$ in $G(z) = K z^{-n} / ((z-1)(z-p))$ [samples]")
+    ax.set_ylabel("critical gain K")
+    ax.set_ylim(0, None)
+    ax.legend(loc="upper right")
+    return fig
