@@ -5,7 +5,8 @@ Modules: ``paper`` (the paper's numbers), ``model`` (eq. 4 and eq. 5),
 ``robot`` (the simulated robot), ``signals`` (PRBS, steps), ``identify``
 (delay, sampling time, LS/ELS, validation), ``rootlocus``, ``control``
 (PI, predictor, Smith predictor), ``whatif`` (batched sweeps), ``datasets``,
-``figures`` and ``summary``.
+``analysis`` (critical gain against delay, prediction error against horizon),
+``experiments`` (scripted experiments on the simulated robot), ``figures`` and ``summary``.
 """
 
 import numpy as np
@@ -17,8 +18,8 @@ __version__ = "0.1.0"
 __all__ = ["PAPER_MODEL", "RobotModel", "paper", "setup", "versions"]
 
 #: Submodules reachable as attributes after ``import paperlib as pl`` (imported on first use).
-SUBMODULES = ("checks", "control", "datasets", "figures", "identify", "model", "paths", "robot",
-              "rootlocus", "signals", "summary", "whatif")
+SUBMODULES = ("analysis", "checks", "control", "datasets", "experiments", "figures", "identify",
+              "model", "paths", "robot", "rootlocus", "signals", "summary", "whatif")
 
 
 def __getattr__(name):
@@ -35,19 +36,33 @@ DEFAULT_SEED = 0
 def setup(dpi=100):
     """One call at the top of every notebook: figure style and print options.
 
-    Uses the non-interactive style settings of :mod:`paperlib.figures`,
-    prints numpy arrays and pandas tables rounded to 4 decimals (so stored
+    In a Jupyter kernel it selects the inline backend, whatever
+    ``MPLBACKEND`` says, so a notebook stores the same outputs (figures
+    shown in the page) however it is run; it sets the style of
+    :mod:`paperlib.figures`, prints numpy arrays and pandas tables rounded to 4 decimals (so stored
     outputs compare exactly under nbval) and returns the default seed.
     """
     import pandas as pd
 
     from .figures import set_style
 
+    _inline_figures()
     set_style(dpi=dpi)
     np.set_printoptions(precision=4, suppress=True, linewidth=100)
     pd.set_option("display.precision", 4)
     pd.set_option("display.width", 100)
     return DEFAULT_SEED
+
+
+def _inline_figures():
+    """Show figures inline when running inside a Jupyter kernel (no-op elsewhere)."""
+    try:
+        from IPython import get_ipython
+    except ImportError:
+        return
+    shell = get_ipython()
+    if shell is not None and getattr(shell, "kernel", None) is not None:
+        shell.run_line_magic("matplotlib", "inline")
 
 
 def versions():

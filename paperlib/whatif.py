@@ -476,6 +476,199 @@ def tune_pi(model, scheme="none", horizon=None, kp_grid=None, ki_grid=None,
     return best, grid
 
 
+# ------------------------------------------------- one tuning rule for every loop (notebook 06)
+#: Integral time of the SIMC PI for an integrating plant, in closed-loop times ``tau_c + theta``.
+SIMC_INTEGRAL_FACTOR = 4.0
+
+
+def simc_integral_gain(kp, gain, factor=SIMC_INTEGRAL_FACTOR):
+    """Integral gain of the SIMC PI for an integrating plant, given its proportional gain.
+
+    Skogestad's SIMC rule for ``k' e^{-theta s} / s`` sets ``Kp = 1 / (k' (tau_c + theta))``
+    and ``Ti = 4 (tau_c + theta)``, so ``Ti = factor / (k' Kp)`` whatever the
+    delay and the closed-loop time ``tau_c``. With the discrete integrator
+    ``k' = gain / T`` and ``Ki = Kp T / Ti`` this is ``Ki = gain Kp^2 / factor``
+    (per sample): one relation between the two gains, valid for a loop with
+    or without delay compensation.
+
+    Parameters
+    ----------
+    kp : array_like
+        Proportional gain [u per rad].
+    gain : float
+        Channel gain of the plant, ``RobotModel.theta_gain()`` [rad per u per sample
+        of the integrator; 2 for eq. 5].
+    factor : float
+        ``Ti`` in units of ``1 / (k' Kp)`` (SIMC: 4).
+
+    Returns
+    -------
+    numpy.ndarray or float
+        ``Ki`` [u per rad per sample].
+    """
+    if not (np.isfinite(factor) and factor > 0):
+        raise ValueError(f"factor must be a positive number (SIMC uses 4), got {factor!r}.")
+    if not (np.isfinite(gain) and gain > 0):
+        raise ValueError(f"gain must be the plant's positive channel gain, got {gain!r}.")
+    return gain * np.asarray(kp, dtype=float) ** 2 / factor
+
+
+def tune_pi_simc(model, scheme="none", horizon=None, kp_grid=None,
+                 factor=SIMC_INTEGRAL_FACTOR, max_overshoot=25.0, max_settling=None,
+                 noise_std=0.0, seeds=(0,), quantise=False, duration=paper.STEP_DURATION_S,
+                 setpoint=paper.STEP_SETPOINT_RAD):
+    """Least-IAE search of ``Kp`` for a PI whose integral time follows the SIMC rule.
+
+    The same admissibility as :func:`tune_pi` (stable linear loop; for every
+    seed, overshoot <= ``max_overshoot`` and 5 % settling within
+    ``max_settling``; the least mean IAE wins), but along the line
+    ``Ki = simc_integral_gain(Kp)`` instead of a free ``Ki``: on this
+    integrating plant a free ``Ki`` always comes out 0 by IAE, which leaves a
+    P loop with no answer to quantisation or to a constant load.
+
+    Parameters
+    ----------
+    model : RobotModel
+        Plant and controller model (a perfect model).
+    scheme : str
+        ``"none"``, ``"predictor"`` or ``"smith"``.
+    horizon : int, optional
+        Steps compensated (default ``Dm - 1``).
+    kp_grid : array_like, optional
+        Proportional gains [u per rad]; default 60 values geometrically spaced
+        from 0.2 % to 100 % of :func:`loop_critical_gain` of the scheme.
+    factor : float
+        SIMC integral-time factor (:func:`simc_integral_gain`).
+    max_overshoot : float
+        Largest admissible overshoot [%].
+    max_settling : float, optional
+        Latest admissible 5 % settling time [s]; default half the duration.
+    noise_std : float
+        Measurement noise on theta [rad].
+    seeds : sequence of int
+        Noise seeds of the model runs (choose them apart from any evaluation seeds).
+    quantise : bool
+        Integer commands within the limits, as the transmitter sends them.
+    duration, setpoint : float
+        The step of the search [s], [rad].
+
+    Returns
+    -------
+    best : pandas.Series
+        ``scheme, horizon, kp, ki`` of the chosen point, its mean metrics on the
+        model and ``critical_gain``.
+    grid : pandas.DataFrame
+        One row per ``Kp``: ``kp, ki, stable``, mean ``iae``, ``rise_time``,
+        ``settling_time``, worst ``overshoot`` and ``worst_settling``,
+        ``settled`` and ``admissible``.
+    """
+    if not (np.isfinite(max_overshoot) and max_overshoot >= 0):
+        raise ValueError(f"max_overshoot must be >= 0 %, got {max_overshoot!r}.")
+    seeds = [int(s) for s in np.atleast_1d(seeds)]
+    if not seeds:
+        raise ValueError("seeds is empty; give at least one noise seed, e.g. seeds=(0,).")
+    k_c = loop_critical_gain(model, scheme, horizon)
+    kp_grid = (k_c * np.geomspace(0.002, 1.0, 60) if kp_grid is None
+               else np.atleast_1d(np.asarray(kp_grid, dtype=float)))
+    if kp_grid.size == 0 or not (np.isfinite(kp_grid).all() and (kp_grid > 0).all()):
+        raise ValueError("kp_grid must hold positive, finite gains [u per rad].")
+    d = model.delay
+    h = 0 if scheme == "none" else (d - 1 if horizon is None else int(horizon))
+    kp = np.repeat(kp_grid, len(seeds))
+    cases = pd.DataFrame({
+        "true_delay": d, "predictor_delay": d, "horizon": h, "kp": kp,
+        "ki": simc_integral_gain(kp, model.theta_gain(), factor), "gain_error": 0.0,
+        "pole_error": 0.0, "noise_std": float(noise_std),
+        "seed": np.tile(seeds, kp_grid.size), "scheme": scheme})
+    runs = simulate_cases(model, cases, duration=duration, setpoint=setpoint, quantise=quantise)
+    grid = runs.groupby(["kp", "ki"], sort=False).agg(
+        stable=("stable", "all"), settled=("settled", "all"), iae=("iae", "mean"),
+        rise_time=("rise_time", "mean"), settling_time=("settling_time", "mean"),
+        overshoot=("overshoot", "max"), worst_settling=("settling_time", "max")).reset_index()
+    max_settling = duration / 2 if max_settling is None else float(max_settling)
+    grid["admissible"] = (grid["stable"] & (grid["worst_settling"] <= max_settling)
+                          & (grid["overshoot"] <= max_overshoot))
+    if not grid["admissible"].any():
+        raise ValueError(f"no Kp of the grid has overshoot <= {max_overshoot} % and settles "
+                         f"within {max_settling} s for every seed; widen kp_grid, relax the "
+                         "limits or lower the noise.")
+    best = grid.loc[grid.loc[grid["admissible"], "iae"].idxmin()].copy()
+    best["critical_gain"] = k_c
+    best = pd.concat([pd.Series({"scheme": scheme, "horizon": h}, dtype=object), best])
+    grid.attrs.update(scheme=scheme, horizon=h, critical_gain=k_c, factor=float(factor),
+                      max_overshoot=max_overshoot, max_settling=max_settling,
+                      noise_std=float(noise_std), seeds=seeds, quantise=bool(quantise))
+    return best, grid
+
+
+def robot_trials(gains, seeds, params=None, setpoint=paper.STEP_SETPOINT_RAD,
+                 duration=paper.STEP_DURATION_S, model=PAPER_MODEL, disturbance=0.0,
+                 disturbance_time=None):
+    """Set-point steps of several loops on the VirtualRobot, each over several camera seeds.
+
+    A loop over loops and seeds: each run is a physical simulation stepped
+    sample by sample (:func:`paperlib.control.closed_loop` on a fresh
+    :class:`paperlib.robot.VirtualRobot`), which has no batch form.
+
+    Parameters
+    ----------
+    gains : pandas.DataFrame
+        One row per loop: ``scheme``, ``kp`` [u per rad], ``ki`` [u per rad per
+        sample], optional ``horizon`` (ignored for ``"none"``) and ``label``
+        (default the scheme), e.g. the ``best`` rows of :func:`tune_pi_simc`.
+    seeds : sequence of int
+        Camera-noise seeds of the robot.
+    params : paperlib.robot.RobotParams, optional
+        The robot (default ``DEFAULT_PARAMS``).
+    setpoint, duration : float
+        Heading step [rad] and run length [s].
+    model : RobotModel
+        The controller's model (eq. 5 by default).
+    disturbance : float
+        Torque step on the robot [N m] from ``disturbance_time`` [s] on.
+    disturbance_time : float, optional
+        Default half the duration.
+
+    Returns
+    -------
+    metrics : pandas.DataFrame
+        One row per loop and seed: ``label, scheme, seed, kp, ki, horizon`` and
+        the :func:`paperlib.control.step_metrics` of the robot's actual heading
+        (``theta_true``; up to the disturbance when there is one).
+    runs : dict
+        ``{(label, seed): closed_loop DataFrame}``.
+    """
+    from .robot import VirtualRobot
+
+    if not isinstance(gains, pd.DataFrame) or not {"scheme", "kp", "ki"} <= set(gains.columns):
+        raise ValueError("gains must be a DataFrame with columns scheme, kp, ki (and optionally "
+                         "horizon, label), e.g. pd.DataFrame([best_none, best_predictor]).")
+    seeds = [int(s) for s in np.atleast_1d(seeds)]
+    if not seeds:
+        raise ValueError("seeds is empty; give at least one camera seed.")
+    rows, runs = [], {}
+    for _, g in gains.iterrows():
+        scheme = str(g["scheme"])
+        label = str(g["label"]) if "label" in g and pd.notna(g["label"]) else scheme
+        h = g.get("horizon", None)
+        h = None if scheme == "none" or h is None or pd.isna(h) else int(h)
+        for seed in seeds:
+            robot = VirtualRobot(params, seed=seed)
+            df = ctl.closed_loop(robot, float(g["kp"]), float(g["ki"]), scheme, horizon=h,
+                                 model=model, setpoint=setpoint, duration=duration,
+                                 disturbance=disturbance, disturbance_time=disturbance_time,
+                                 seed=seed)
+            t, y = df["t"].to_numpy(), df["theta_true"].to_numpy()
+            end = np.inf
+            if disturbance:
+                end = duration / 2 if disturbance_time is None else float(disturbance_time)
+            m = ctl.step_metrics_batch(t, y[:, None], setpoint, end=end).iloc[0]
+            rows.append({"label": label, "scheme": scheme, "seed": seed, "kp": float(g["kp"]),
+                         "ki": float(g["ki"]), "horizon": h, **m.to_dict()})
+            runs[(label, seed)] = df
+    return pd.DataFrame(rows), runs
+
+
 # ------------------------------------------------------------------ estimator bias
 def simulate_coloured(model, u1, u2, noise_level, noise_ma=(0.8, 0.3), seed=0):
     """Data from eq. (4) with coloured (moving-average) equation noise on every line.
@@ -603,3 +796,281 @@ def bias_summary(table):
     out = pd.DataFrame({"bias": g.mean(), "std": g.std(ddof=1), "runs": g.size()})
     out["t"] = out["bias"] / (out["std"] / np.sqrt(out["runs"]))
     return out
+
+
+# ------------------------------------------------------------ linear sweeps (notebook 07)
+def loop_poles(model, cases):
+    """Closed-loop poles of the unsaturated linear loop of every case.
+
+    The roots of :func:`paperlib.control.characteristic_polynomial` (the
+    polynomial behind the ``stable`` column of :func:`simulate_cases`), found
+    as the eigenvalues of the companion matrices of all cases at once
+    (``numpy.linalg.eigvals`` on a stack; ``numpy.roots`` would take one
+    polynomial at a time).
+
+    Parameters
+    ----------
+    model : RobotModel
+        The plant (its theta line); the controller's model of each case is
+        :func:`perturbed_model` of it.
+    cases : pandas.DataFrame
+        Columns :data:`CASE_COLUMNS` (noise and seed are irrelevant here).
+
+    Returns
+    -------
+    numpy.ndarray
+        Complex, shape ``(N, M)``, each row sorted by decreasing magnitude.
+        Cases of lower order than the largest are padded with poles at 0
+        (a delay adds poles at the origin, so these are genuine poles of the
+        padded polynomial, and they never change the spectral radius).
+    """
+    if not isinstance(model, RobotModel):
+        raise ValueError(f"model must be a RobotModel, got {type(model).__name__}.")
+    clean = validate_cases(cases)
+    controller, (a1, a2, b1, b2), (w1, w2) = _build(model, clean)
+    poly = ctl.characteristic_polynomial(controller, a1, a2, b1 * w1 + b2 * w2,
+                                         clean["true_delay"].to_numpy())
+    # roots at 0 are split off exactly: as eigenvalues, a k-fold zero would come out
+    # perturbed by eps^(1/k), which is 0.04 for the ten of a long delay; trailing
+    # coefficients at rounding level (left by the deflation of 1 - z^-1) count as zero
+    nonzero = np.abs(poly) > 1e-12 * np.abs(poly).max(axis=1, keepdims=True)
+    orders = poly.shape[1] - 1 - np.argmax(nonzero[:, ::-1], axis=1)
+    poles = np.zeros((len(clean), poly.shape[1] - 1), dtype=complex)
+    for order in np.unique(orders[orders > 0]):          # a few distinct orders, not cases
+        rows = np.flatnonzero(orders == order)
+        companion = np.zeros((rows.size, order, order))
+        companion[:, 0, :] = -poly[rows, 1:order + 1] / poly[rows, :1]
+        companion[:, np.arange(1, order), np.arange(order - 1)] = 1.0
+        poles[rows, :order] = np.linalg.eigvals(companion)
+    poles = poles[:, :max(int(orders.max()), 0)]
+    return np.take_along_axis(poles, np.argsort(-np.abs(poles), axis=1, kind="stable"), axis=1)
+
+
+def spectral_radius(model, cases):
+    """Largest pole magnitude of each case's linear loop (< 1: stable); see :func:`loop_poles`."""
+    poles = loop_poles(model, cases)
+    return np.abs(poles[:, 0]) if poles.shape[1] else np.zeros(len(poles))
+
+
+def critical_kp(model, cases, kp_max=5.0, n_grid=200, tol=1e-9):
+    """The proportional gain at which each case's linear loop loses stability.
+
+    For every case (its ``kp`` column is ignored; ``ki``, the scheme, the
+    delays and the model errors are kept), ``Kp`` is scanned on a geometric
+    grid from ``1e-4 kp_max`` to ``kp_max``; between the first stable grid
+    point and the first unstable one after it, the boundary is refined by
+    bisection of the spectral radius (:func:`spectral_radius`) against 1,
+    vectorised over the cases. With a perfect model and ``ki = 0`` this is
+    :func:`loop_critical_gain` (the root-locus limit); with a wrong delay or
+    gain in the predictor's model it is the limit no root locus of eq. (6)
+    shows.
+
+    Parameters
+    ----------
+    model : RobotModel
+        The plant.
+    cases : pandas.DataFrame
+        Columns :data:`CASE_COLUMNS`.
+    kp_max : float
+        Largest gain searched [u per rad].
+    n_grid : int
+        Points of the scan (a stable interval narrower than a grid step can be missed).
+    tol : float
+        Relative width at which the bisection stops.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(N,)`` [u per rad]; ``inf`` if still stable at ``kp_max``,
+        NaN if no grid point is stable.
+    """
+    if not (np.isfinite(kp_max) and kp_max > 0):
+        raise ValueError(f"kp_max must be a positive gain in u per rad, got {kp_max!r}.")
+    if int(n_grid) != n_grid or n_grid < 2:
+        raise ValueError(f"n_grid must be a whole number >= 2, got {n_grid!r}.")
+    clean = validate_cases(cases)
+    n = len(clean)
+    grid = np.geomspace(1e-4 * kp_max, kp_max, int(n_grid))
+    scan = clean.loc[np.repeat(np.arange(n), grid.size)].reset_index(drop=True)
+    scan["kp"] = np.tile(grid, n)
+    stable = (spectral_radius(model, scan) < 1.0).reshape(n, grid.size)
+    any_stable = stable.any(axis=1)
+    lost = ~stable & (np.arange(grid.size)[None, :] >= np.argmax(stable, axis=1)[:, None])
+    # the grid point before the first unstable one that follows the first stable one
+    last_stable = np.where(lost.any(axis=1), np.argmax(lost, axis=1), grid.size) - 1
+    never_lost = any_stable & (last_stable == grid.size - 1)
+    search = any_stable & ~never_lost
+    result = np.where(never_lost, np.inf, np.nan)
+    if search.any():
+        rows = np.flatnonzero(search)
+        lo, hi = grid[last_stable[rows]], grid[last_stable[rows] + 1]
+        part = clean.loc[rows].reset_index(drop=True)
+        while np.max((hi - lo) / hi) > tol:
+            mid = 0.5 * (lo + hi)
+            ok = spectral_radius(model, part.assign(kp=mid)) < 1.0
+            lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
+        result[rows] = 0.5 * (lo + hi)
+    return result
+
+
+def _case_table(base, **columns):
+    """Cases from a dict of defaults and broadcast columns (helper of the sweeps)."""
+    table = pd.DataFrame(columns)
+    for name, value in base.items():
+        if name not in table.columns:
+            table[name] = value
+    return table[[*CASE_COLUMNS, *[c for c in table.columns if c not in CASE_COLUMNS]]]
+
+
+def stability_map(model, kp_grid, ki_grid, schemes=("none", "predictor"), horizon=None,
+                  true_delay=None, gain_error=0.0, pole_error=0.0,
+                  duration=paper.STEP_DURATION_S):
+    """Every (Kp, Ki) pair of a grid for each scheme: stability and step metrics.
+
+    One batch of :func:`simulate_cases` (noiseless, unquantised set-point
+    steps); the controller's model is the plant up to ``gain_error`` and
+    ``pole_error`` and keeps the plant's delay, while the plant may have
+    ``true_delay``.
+
+    Parameters
+    ----------
+    model : RobotModel
+        Plant and (nominal) controller model.
+    kp_grid : array_like
+        Proportional gains [u per rad].
+    ki_grid : array_like
+        Integral gains [u per rad per sample].
+    schemes : sequence of str
+        Schemes to map.
+    horizon : int, optional
+        Predictor horizon (default ``Dm - 1``).
+    true_delay : int, optional
+        The plant's delay [samples] (default the model's).
+    gain_error, pole_error : float
+        Errors of the controller's model (see the module docstring).
+    duration : float
+        Length of each step [s].
+
+    Returns
+    -------
+    pandas.DataFrame
+        The :func:`simulate_cases` table plus ``spectral_radius``; one row
+        per scheme, Kp and Ki.
+    """
+    kp_grid = np.atleast_1d(np.asarray(kp_grid, dtype=float))
+    ki_grid = np.atleast_1d(np.asarray(ki_grid, dtype=float))
+    if kp_grid.size == 0 or ki_grid.size == 0 or len(schemes) == 0:
+        raise ValueError("kp_grid, ki_grid and schemes must not be empty.")
+    d = model.delay
+    h = d - 1 if horizon is None else int(horizon)
+    combos = list(itertools.product(schemes, kp_grid, ki_grid))
+    scheme, kp, ki = (np.array(v) for v in zip(*combos, strict=True))
+    cases = _case_table(dict(true_delay=d if true_delay is None else int(true_delay),
+                                    predictor_delay=d, gain_error=gain_error,
+                                    pole_error=pole_error, noise_std=0.0, seed=0),
+                        scheme=scheme.astype(object), kp=kp.astype(float), ki=ki.astype(float),
+                        horizon=np.where(scheme == "none", 0, h))
+    result = simulate_cases(model, cases, duration=duration)
+    result["spectral_radius"] = spectral_radius(model, cases)
+    return result
+
+
+def delay_mismatch(model, controllers, mismatches, gain_errors=(0.0,), horizon=None,
+                   duration=paper.STEP_DURATION_S):
+    """Set-point steps when the plant's delay differs from the one the controller assumes.
+
+    The controller's model keeps ``model.delay`` (``Dm``); the plant has
+    ``D = Dm + mismatch``. Each controller runs with its own scheme and
+    gains, for every mismatch and model gain error, in one
+    :func:`simulate_cases` batch (noiseless, unquantised).
+
+    Parameters
+    ----------
+    model : RobotModel
+        Plant and controller model.
+    controllers : mapping
+        ``{label: (scheme, kp, ki)}``, gains in [u per rad], [u per rad per sample].
+    mismatches : array_like of int
+        ``D - Dm`` [samples]; ``Dm + mismatch`` must be >= 1.
+    gain_errors : sequence of float
+        Errors of the model's ``b1T, b2T`` (see :func:`perturbed_model`).
+    horizon : int, optional
+        Predictor horizon (default ``Dm - 1``).
+    duration : float
+        Length of each step [s].
+
+    Returns
+    -------
+    pandas.DataFrame
+        The :func:`simulate_cases` table plus ``controller`` (the label),
+        ``mismatch`` and ``spectral_radius``.
+    """
+    mismatches = np.atleast_1d(np.asarray(mismatches))
+    if mismatches.size == 0 or (mismatches != np.round(mismatches)).any():
+        raise ValueError("mismatches must be a non-empty list of whole numbers of samples.")
+    d = model.delay
+    if (d + mismatches < 1).any():
+        raise ValueError(f"a mismatch below {1 - d} gives the plant a delay < 1 sample; "
+                         f"use mismatches >= {1 - d}.")
+    if not controllers:
+        raise ValueError("controllers is empty; give {label: (scheme, kp, ki)}, e.g. with "
+                         "the gains of tune_pi.")
+    h = d - 1 if horizon is None else int(horizon)
+    rows = [(label, s, float(kp), float(ki), int(m), float(g))
+            for label, (s, kp, ki) in controllers.items() for m in mismatches for g in gain_errors]
+    label, scheme, kp, ki, m, ge = (np.array(v) for v in zip(*rows, strict=True))
+    cases = _case_table(dict(predictor_delay=d, pole_error=0.0, noise_std=0.0, seed=0),
+                        scheme=scheme.astype(object), kp=kp, ki=ki, true_delay=d + m,
+                        horizon=np.where(scheme == "none", 0, h), gain_error=ge,
+                        controller=label.astype(object), mismatch=m)
+    result = simulate_cases(model, cases, duration=duration)
+    result["spectral_radius"] = spectral_radius(model, cases)
+    return result
+
+
+def critical_gain_table(model, delays):
+    """Stability limits against the delay, in the paper's convention and in the loop's.
+
+    Parameters
+    ----------
+    model : RobotModel
+        The model whose delay is varied (its own delay is what a fixed
+        predictor assumes).
+    delays : array_like of int
+        Delays ``d`` [samples], >= 1.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per ``delay``: ``locus_gain`` (critical gain of the monic
+        locus :func:`~paperlib.rootlocus.monic_theta_tf`, i.e. of
+        ``z^-(d-2) / ((z - 1)(z - p))``, what the difference equation with
+        ``d`` gives), ``locus_gain_paper`` (the same with the paper's one
+        extra sample, ``z^-(d-1)``, as eq. (6) and Figs. 6-7), ``kp_plain``
+        (the largest Kp [u per rad] of the PI loop, ``locus_gain`` divided by
+        the channel gain), ``kp_predictor`` (a predictor whose model has the
+        right delay and the full horizon: :func:`loop_critical_gain`) and
+        ``kp_predictor_fixed`` (a predictor that keeps assuming
+        ``model.delay`` while the plant has ``d``: :func:`critical_kp`).
+    """
+    from .rootlocus import monic_theta_tf
+
+    delays = np.atleast_1d(np.asarray(delays))
+    if delays.size == 0 or (delays != np.round(delays)).any() or (delays < 1).any():
+        raise ValueError("delays must be a non-empty list of whole numbers of samples >= 1.")
+    delays = delays.astype(int)
+    variants = [model.with_changes(delay=int(d)) for d in delays]
+    locus = np.array([critical_gain(monic_theta_tf(m)) for m in variants])
+    locus_paper = np.array([critical_gain(monic_theta_tf(m, extra_delay=1)) for m in variants])
+    fixed = pd.DataFrame({"true_delay": delays, "predictor_delay": model.delay,
+                          "horizon": model.delay - 1, "kp": 0.0, "ki": 0.0, "gain_error": 0.0,
+                          "pole_error": 0.0, "noise_std": 0.0, "seed": 0, "scheme": "predictor"})
+    kp_max = 2.0 * loop_critical_gain(model, "predictor")
+    return pd.DataFrame({
+        "delay": delays,
+        "locus_gain": locus,
+        "locus_gain_paper": locus_paper,
+        "kp_plain": locus / model.theta_gain(),
+        "kp_predictor": [loop_critical_gain(m, "predictor") for m in variants],
+        "kp_predictor_fixed": critical_kp(model, fixed, kp_max=kp_max),
+    })

@@ -116,6 +116,76 @@ def test_tune_pi_same_rule_and_predictor_faster():
         wi.tune_pi(PAPER_MODEL, "none", kp_grid=[0.2], ki_grid=[0.0])
 
 
+def test_simc_integral_gain_is_the_simc_integral_time():
+    kp = np.array([0.01, 0.1])
+    ki = wi.simc_integral_gain(kp, 2.0)
+    # Ti = 4 / (k' Kp) with k' = K / T, and Ki = Kp T / Ti
+    dt = PAPER_MODEL.dt
+    ti = 4.0 / ((2.0 / dt) * kp)
+    np.testing.assert_allclose(ki, kp * dt / ti, rtol=1e-12)
+    np.testing.assert_allclose(wi.simc_integral_gain(kp, 2.0, factor=8.0), ki / 2, rtol=1e-12)
+    with pytest.raises(ValueError, match="factor"):
+        wi.simc_integral_gain(kp, 2.0, factor=0.0)
+    with pytest.raises(ValueError, match="gain"):
+        wi.simc_integral_gain(kp, -2.0)
+
+
+def test_tune_pi_simc_rule_and_its_grid():
+    best_plain, grid_plain = wi.tune_pi_simc(PAPER_MODEL, "none")
+    best_pred, grid_pred = wi.tune_pi_simc(PAPER_MODEL, "predictor", horizon=7)
+    for best, grid in ((best_plain, grid_plain), (best_pred, grid_pred)):
+        np.testing.assert_allclose(grid["ki"], wi.simc_integral_gain(grid["kp"], 2.0))
+        ok = grid[grid["admissible"]]
+        assert best["iae"] == ok["iae"].min()
+        assert best["overshoot"] <= 25.0 and best["settling_time"] <= 7.5
+        assert len(grid) == 60
+    assert (best_plain["scheme"], best_plain["horizon"]) == ("none", 0)
+    assert (best_pred["scheme"], best_pred["horizon"]) == ("predictor", 7)
+    # on the linear model the compensated loop settles much faster by the same rule
+    assert best_pred["settling_time"] < 0.5 * best_plain["settling_time"]
+    # a grid row is the mean over the seeds of simulate_cases at that gain
+    best, grid = wi.tune_pi_simc(PAPER_MODEL, "predictor", kp_grid=[0.02, 0.04],
+                                 noise_std=0.01, seeds=(3, 4), quantise=True)
+    cases = pd.DataFrame({"true_delay": 8, "predictor_delay": 8, "horizon": 7, "kp": 0.04,
+                          "ki": wi.simc_integral_gain(0.04, 2.0), "gain_error": 0.0,
+                          "pole_error": 0.0, "noise_std": 0.01, "seed": [3, 4],
+                          "scheme": "predictor"})
+    runs = wi.simulate_cases(PAPER_MODEL, cases, quantise=True)
+    row = grid[grid["kp"] == 0.04].iloc[0]
+    assert row["iae"] == pytest.approx(runs["iae"].mean(), rel=1e-12)
+    assert row["worst_settling"] == pytest.approx(runs["settling_time"].max(), rel=1e-12)
+    with pytest.raises(ValueError, match="no Kp"):
+        wi.tune_pi_simc(PAPER_MODEL, "none", kp_grid=[0.04])      # at the critical gain
+    with pytest.raises(ValueError, match="seeds"):
+        wi.tune_pi_simc(PAPER_MODEL, "none", seeds=[])
+    with pytest.raises(ValueError, match="kp_grid"):
+        wi.tune_pi_simc(PAPER_MODEL, "none", kp_grid=[-0.01])
+
+
+def test_robot_trials_are_closed_loops_on_the_robot():
+    from paperlib.robot import VirtualRobot
+
+    gains = pd.DataFrame({"scheme": ["none", "predictor"], "kp": [0.01, 0.02],
+                          "ki": [0.0, 1e-4], "horizon": [0, 7], "label": ["plain", "pred"]})
+    metrics, runs = wi.robot_trials(gains, seeds=[2, 3], duration=2.0)
+    assert list(metrics["label"]) == ["plain", "plain", "pred", "pred"]
+    assert list(metrics["seed"]) == [2, 3, 2, 3]
+    assert set(runs) == {("plain", 2), ("plain", 3), ("pred", 2), ("pred", 3)}
+    ref = ctl.closed_loop(VirtualRobot(seed=3), 0.02, 1e-4, "predictor", horizon=7,
+                          duration=2.0, seed=3)
+    pd.testing.assert_frame_equal(runs[("pred", 3)], ref)
+    m = ctl.step_metrics(ref, "theta_true")
+    row = metrics.iloc[3]
+    for name in ("rise_time", "settling_time", "overshoot", "iae"):
+        assert row[name] == pytest.approx(m[name], rel=1e-12)
+    # different camera seeds give different measurements
+    assert not np.allclose(runs[("pred", 2)]["theta"], runs[("pred", 3)]["theta"])
+    with pytest.raises(ValueError, match="scheme, kp, ki"):
+        wi.robot_trials(pd.DataFrame({"kp": [0.01]}), seeds=[0])
+    with pytest.raises(ValueError, match="seeds"):
+        wi.robot_trials(gains, seeds=[])
+
+
 def test_estimator_bias_ls_biased_els_not():
     table = wi.estimator_bias(noise_levels=(0.0, 1.0), seeds=range(4), n_samples=800)
     assert set(table["method"]) == {"ls", "els"}
@@ -125,3 +195,105 @@ def test_estimator_bias_ls_biased_els_not():
     s = wi.bias_summary(table).xs(("theta", "a1"), level=("line", "coefficient"))
     assert abs(s.loc[(1.0, "ls"), "bias"]) > 5 * abs(s.loc[(1.0, "els"), "bias"])
     assert abs(s.loc[(1.0, "ls"), "t"]) > 5
+
+
+# ------------------------------------------------------------ linear sweeps (notebook 07)
+def _nominal_cases(delays, scheme="none", kp=0.03, ki=0.0, model_delay=8, **extra):
+    return pd.DataFrame({"true_delay": list(delays), "predictor_delay": model_delay,
+                         "horizon": 0 if scheme == "none" else model_delay - 1, "kp": kp,
+                         "ki": ki, "gain_error": 0.0, "pole_error": 0.0, "noise_std": 0.0,
+                         "seed": 0, "scheme": scheme, **extra})
+
+
+def test_loop_poles_are_the_root_locus_poles_for_a_proportional_loop():
+    from paperlib.rootlocus import poles_at_gain
+
+    delays = (2, 5, 8, 13)
+    poles = wi.loop_poles(PAPER_MODEL, _nominal_cases(delays, kp=0.03))
+    for row, d in zip(poles, delays, strict=True):
+        expected = poles_at_gain(PAPER_MODEL.with_changes(delay=d).theta_tf(single_input=True),
+                                 0.03)
+        got = row[np.abs(row) > 1e-9]
+        np.testing.assert_allclose(np.sort_complex(got), np.sort_complex(expected), atol=1e-8)
+        assert np.all(row[len(expected):] == 0)          # the padding is exact zeros
+
+
+def test_spectral_radius_agrees_with_the_stable_flag():
+    cases = wi.random_cases(300, seed=3)
+    result = wi.simulate_cases(PAPER_MODEL, cases, duration=1.0)
+    radius = wi.spectral_radius(PAPER_MODEL, cases)
+    clear = np.abs(radius - 1.0) > 1e-6
+    assert clear.sum() > 290
+    np.testing.assert_array_equal((radius < 1.0)[clear], result["stable"].to_numpy()[clear])
+
+
+def test_critical_kp_is_the_root_locus_limit_and_the_simulated_boundary():
+    delays = range(2, 15, 3)
+    kc = wi.critical_kp(PAPER_MODEL, _nominal_cases(delays))
+    expected = [wi.loop_critical_gain(PAPER_MODEL.with_changes(delay=d)) for d in delays]
+    np.testing.assert_allclose(kc, expected, rtol=1e-7)
+    full = wi.critical_kp(PAPER_MODEL, _nominal_cases([8], "predictor"))
+    assert full[0] == pytest.approx(wi.loop_critical_gain(PAPER_MODEL, "predictor"), rel=1e-7)
+    # a predictor that assumes 8 samples on a plant with 10: no root locus of eq. (6) gives
+    # this limit, so check it against the simulated loop on both sides
+    mismatch = _nominal_cases([10], "predictor", ki=0.001)
+    k = wi.critical_kp(PAPER_MODEL, mismatch)[0]
+    assert 0.02 < k < 1.0
+    around = wi.simulate_cases(PAPER_MODEL, pd.concat([mismatch.assign(kp=0.99 * k),
+                                                       mismatch.assign(kp=1.01 * k)]))
+    assert list(around["stable"]) == [True, False]
+    assert np.isinf(wi.critical_kp(PAPER_MODEL, _nominal_cases([8]), kp_max=0.01)[0])
+    with pytest.raises(ValueError, match="kp_max"):
+        wi.critical_kp(PAPER_MODEL, _nominal_cases([8]), kp_max=-1.0)
+
+
+def test_stability_map_grid_and_boundary():
+    kp = np.geomspace(0.005, 3.0, 25)
+    table = wi.stability_map(PAPER_MODEL, kp, [0.0, 0.001], duration=2.0)
+    assert len(table) == 2 * 25 * 2
+    assert set(table["scheme"]) == {"none", "predictor"}
+    plain = table[(table["scheme"] == "none") & (table["ki"] == 0.0)]
+    limit = wi.loop_critical_gain(PAPER_MODEL)
+    np.testing.assert_array_equal(plain["stable"].to_numpy(), plain["kp"].to_numpy() < limit)
+    pred = table[(table["scheme"] == "predictor") & (table["ki"] == 0.0)]
+    assert pred.loc[pred["stable"], "kp"].max() > 10 * plain.loc[plain["stable"], "kp"].max()
+    np.testing.assert_array_equal(table["stable"], table["spectral_radius"] < 1.0)
+    with pytest.raises(ValueError, match="empty"):
+        wi.stability_map(PAPER_MODEL, [], [0.0])
+
+
+def test_delay_mismatch_sweep():
+    gains = {"PI": ("none", 0.015, 0.0), "predictor": ("predictor", 0.15, 0.0)}
+    table = wi.delay_mismatch(PAPER_MODEL, gains, range(-2, 3), gain_errors=(0.0, 0.2),
+                              duration=6.0)
+    assert len(table) == 2 * 5 * 2
+    np.testing.assert_array_equal(table["true_delay"], PAPER_MODEL.delay + table["mismatch"])
+    assert (table["predictor_delay"] == PAPER_MODEL.delay).all()
+    assert set(table["controller"]) == {"PI", "predictor"}
+    # with no mismatch the sweep is the same loop as one simulate_cases case
+    row = table[(table["scheme"] == "predictor") & (table["mismatch"] == 0)
+                & (table["gain_error"] == 0.0)].iloc[0]
+    single = wi.simulate_cases(PAPER_MODEL, pd.DataFrame([row[list(wi.CASE_COLUMNS)]]),
+                               duration=6.0).iloc[0]
+    assert row["iae"] == pytest.approx(single["iae"], rel=1e-12)
+    # the predictor is best when it assumes the right delay
+    pred = table[(table["scheme"] == "predictor") & (table["gain_error"] == 0.0)]
+    assert pred.set_index("mismatch")["iae"].idxmin() == 0
+    with pytest.raises(ValueError, match="delay < 1"):
+        wi.delay_mismatch(PAPER_MODEL, gains, [-8])
+    with pytest.raises(ValueError, match="controllers is empty"):
+        wi.delay_mismatch(PAPER_MODEL, {}, [0])
+
+
+def test_critical_gain_table_conventions():
+    table = wi.critical_gain_table(PAPER_MODEL, [1, 8, 9]).set_index("delay")
+    assert table.loc[8, "locus_gain"] == pytest.approx(0.0819, abs=1e-4)        # z^-6
+    assert table.loc[8, "locus_gain_paper"] == pytest.approx(0.0728, abs=1e-4)  # z^-7, eq. (6)
+    assert table.loc[9, "locus_gain"] == pytest.approx(table.loc[8, "locus_gain_paper"])
+    assert table.loc[1, "locus_gain_paper"] == pytest.approx(0.436, abs=1e-9)  # no dead time
+    np.testing.assert_allclose(table["kp_plain"], table["locus_gain"] / 2.0)
+    assert table.loc[8, "kp_predictor_fixed"] == pytest.approx(table.loc[8, "kp_predictor"],
+                                                               rel=1e-7)
+    assert table.loc[9, "kp_predictor_fixed"] < 0.2 * table.loc[9, "kp_predictor"]
+    with pytest.raises(ValueError, match="delays"):
+        wi.critical_gain_table(PAPER_MODEL, [0])

@@ -1,0 +1,159 @@
+"""Figures of notebook 06: orientation control with and without dead-time compensation (Fig. 10)."""
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+#: Marker and colour of each scheme: the paper's triangles (no compensation) and circles
+#: (predictor of eq. 5); squares for the Smith predictor.
+SCHEME_STYLE = {"none": ("^", "C0"), "predictor": ("o", "C3"), "smith": ("s", "C2")}
+#: Legend text of each scheme.
+SCHEME_LABEL = {"none": "PI, no compensation", "predictor": "PI + predictor (eq. 5)",
+                "smith": "PI + Smith predictor"}
+
+
+def _style(scheme):
+    if scheme not in SCHEME_STYLE:
+        raise ValueError(f"unknown scheme {scheme!r}; use one of {list(SCHEME_STYLE)}.")
+    return SCHEME_STYLE[scheme]
+
+
+def fig10(runs, column="theta", t_max=15.0, zoom=2.0, ylim=(-0.2, 1.2), title=None):
+    """Fig. 10: heading steps of the PI loops, with a zoom on the first seconds.
+
+    Parameters
+    ----------
+    runs : mapping
+        ``{scheme: DataFrame}`` of :func:`paperlib.control.closed_loop` results
+        (columns ``t`` [s], ``setpoint`` and ``column`` [rad]); schemes
+        ``"none"``, ``"predictor"``, ``"smith"``.
+    column : str
+        What to draw: ``"theta"`` (the camera's measurement, as in the paper)
+        or ``"theta_true"``.
+    t_max : float
+        Right end of the full panel [s] (paper: 15 s).
+    zoom : float or None
+        Length of the zoomed panel [s]; None for the full panel only.
+    ylim : tuple of float
+        Heading axis [rad] (paper: -0.2 .. 1.2).
+    title : str, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One axes (full run) or two (full run, zoom).
+    """
+    if not runs:
+        raise ValueError("runs is empty; give {scheme: closed_loop DataFrame}.")
+    ncols = 1 if zoom is None else 2
+    fig, axes = plt.subplots(1, ncols, figsize=(4.2 * ncols, 3.3), squeeze=False)
+    axes = axes[0]
+    for ax, t_end, every in zip(axes, (t_max, zoom), (20, 3), strict=False):
+        first = next(iter(runs.values()))
+        ax.plot(first["t"], first["setpoint"], "k--", lw=0.8, label="set-point")
+        for scheme, df in runs.items():
+            marker, colour = _style(scheme)
+            ax.plot(df["t"], df[column], marker=marker, color=colour, ms=3.5, lw=0.9,
+                    markevery=every, label=SCHEME_LABEL[scheme])
+        ax.set_xlim(0, t_end)
+        ax.set_ylim(*ylim)
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel(r"$\theta$ [rad]")
+    axes[0].legend(loc="lower right")
+    if zoom is not None:
+        axes[1].set_title(f"first {zoom:g} s", fontsize=9)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def response_panels(panels, setpoint=None, xlim=None, ylim=None, marks=None, ylabel=None):
+    """Side-by-side panels of responses: one panel per experiment, one curve per loop.
+
+    Parameters
+    ----------
+    panels : mapping
+        ``{panel title: {curve label: (t, y)}}`` with ``t`` [s] and ``y`` [rad];
+        a curve label that is a scheme name gets that scheme's marker and colour.
+    setpoint : float, optional
+        Drawn as a dashed line [rad].
+    xlim, ylim : tuple of float, optional
+        Axis limits [s], [rad].
+    marks : mapping, optional
+        ``{panel title: time}``: a vertical dotted line (e.g. the start of a
+        disturbance) [s].
+    ylabel : str, optional
+        Default ``theta [rad]``.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        ``len(panels)`` axes sharing the heading axis.
+    """
+    if not panels:
+        raise ValueError("panels is empty; give {title: {label: (t, y)}}.")
+    n = len(panels)
+    fig, axes = plt.subplots(1, n, figsize=(3.6 * n, 3.1), sharey=True, squeeze=False)
+    for ax, (title, curves) in zip(axes[0], panels.items(), strict=True):
+        if setpoint is not None:
+            ax.axhline(setpoint, color="k", ls="--", lw=0.8)
+        for i, (label, (t, y)) in enumerate(curves.items()):
+            if label in SCHEME_STYLE:
+                marker, colour = SCHEME_STYLE[label]
+                ax.plot(t, y, marker=marker, color=colour, ms=3, lw=0.9,
+                        markevery=max(len(t) // 25, 1), label=SCHEME_LABEL[label])
+            else:
+                ax.plot(t, y, color=f"C{i}", lw=1.0, label=label)
+        if marks and title in marks:
+            ax.axvline(marks[title], color="0.4", ls=":", lw=1.0)
+        ax.set_title(title, fontsize=9)
+        ax.set_xlabel("t [s]")
+        ax.locator_params(axis="x", nbins=5)
+        if xlim is not None:
+            ax.set_xlim(*xlim)
+        if ylim is not None:
+            ax.set_ylim(*ylim)
+        ax.legend(loc="best")
+    axes[0, 0].set_ylabel(ylabel or r"$\theta$ [rad]")
+    fig.tight_layout()
+    return fig
+
+
+def settling_vs_noise(table, band=0.05):
+    """Median 5 % settling time on the robot against the camera's heading noise, with the range.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        Columns ``heading_noise_rad`` [rad], ``scheme`` and ``median``,
+        ``min``, ``max`` of the settling time over the seeds [s] (``inf``
+        for a run that never settles: drawn at the top of the axis).
+    band : float
+        Settling band, for the axis label only.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One axes; the bars span the seeds' range.
+    """
+    needed = {"heading_noise_rad", "scheme", "median", "min", "max"}
+    if not needed <= set(table.columns):
+        raise ValueError(f"table needs the columns {sorted(needed)}.")
+    fig, ax = plt.subplots(figsize=(4.4, 3.2))
+    finite = table[["median", "min", "max"]].to_numpy(float)
+    top = np.nanmax(np.where(np.isfinite(finite), finite, np.nan)) * 1.2
+    schemes = list(dict.fromkeys(table["scheme"]))
+    width = 0.0008 * max(len(schemes) - 1, 1)
+    for i, scheme in enumerate(schemes):
+        part = table[table["scheme"] == scheme].sort_values("heading_noise_rad")
+        marker, colour = _style(scheme)
+        x = part["heading_noise_rad"].to_numpy(float) + (i - (len(schemes) - 1) / 2) * width
+        med, lo, hi = (np.minimum(part[c].to_numpy(float), top) for c in ("median", "min", "max"))
+        ax.errorbar(x, med, yerr=[med - lo, hi - med], marker=marker, color=colour, ms=5,
+                    lw=1.0, capsize=3, label=SCHEME_LABEL[scheme])
+    ax.set_ylim(0.0, top * 1.05)
+    ax.set_xlabel("camera heading noise [rad]")
+    ax.set_ylabel(f"{band:.0%} settling time on the robot [s]")
+    ax.legend(loc="upper left")
+    fig.tight_layout()
+    return fig

@@ -1,0 +1,351 @@
+"""Figures of notebook 07 (what if...?): stability maps, delay mismatch, limits, estimator bias.
+
+The static sweeps and the interactive panel draw with the same functions:
+:func:`response_and_locus` is what :func:`interactive_panel` redraws on every
+change of a slider, and it computes with :mod:`paperlib.whatif`, as the
+sweeps do.
+"""
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+from matplotlib.colors import LogNorm
+
+from .. import paper
+from .. import whatif as wi
+
+#: Colours of the schemes, shared by every figure of the module.
+SCHEME_COLOURS = {"none": "C0", "predictor": "C1", "smith": "C2"}
+_SCHEME_NAMES = {"none": "PI alone", "predictor": "PI + predictor", "smith": "PI + Smith"}
+
+
+def stability_map(table, markers=None, critical=None):
+    """Where the PI loop is stable in the (Kp, Ki) plane, and how well it follows a step.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        :func:`paperlib.whatif.stability_map` on a grid of ``kp`` x ``ki`` values
+        (both positive: the axes are logarithmic).
+    markers : mapping, optional
+        ``{label: (scheme, kp, ki)}`` points to mark (e.g. the tuned gains);
+        a point with ``ki`` below the grid (such as 0) is drawn as a
+        triangle on the lower edge.
+    critical : mapping, optional
+        ``{scheme: kp}`` [u per rad]: a vertical line at the root-locus limit
+        (the boundary as ``Ki -> 0``).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One panel per scheme: IAE [rad s] of the stable points in colour,
+        unstable points blank, and the boundary (spectral radius 1) in black.
+    """
+    schemes = list(dict.fromkeys(table["scheme"]))
+    fig, axes = plt.subplots(1, len(schemes), figsize=(4.0 * len(schemes) + 1.0, 3.6),
+                             sharex=True, sharey=True, squeeze=False)
+    stable_iae = table.loc[table["stable"] & np.isfinite(table["iae"]), "iae"]
+    norm = LogNorm(vmin=stable_iae.min(), vmax=min(stable_iae.max(), 100 * stable_iae.min()))
+    mesh = None
+    for ax, scheme in zip(axes[0], schemes, strict=True):
+        part = table[table["scheme"] == scheme]
+        iae = part.pivot_table(index="ki", columns="kp", values="iae", aggfunc="first")
+        radius = part.pivot_table(index="ki", columns="kp", values="spectral_radius",
+                                  aggfunc="first")
+        ok = part.pivot_table(index="ki", columns="kp", values="stable", aggfunc="first")
+        kp, ki = iae.columns.to_numpy(float), iae.index.to_numpy(float)
+        shown = np.where(ok.to_numpy(bool) & np.isfinite(iae.to_numpy(float)),
+                         iae.to_numpy(float), np.nan)
+        mesh = ax.pcolormesh(kp, ki, shown, norm=norm, cmap="viridis_r", shading="nearest")
+        ax.contour(kp, ki, radius.to_numpy(float), levels=[1.0], colors="k", linewidths=1.2)
+        if critical and scheme in critical:
+            ax.axvline(critical[scheme], color="k", ls=":", lw=1)
+        shown_markers = [(label, kp_m, ki_m) for label, (s, kp_m, ki_m)
+                         in (markers or {}).items() if s == scheme]
+        for i, (label, kp_m, ki_m) in enumerate(shown_markers):
+            below = ki_m < ki.min()                 # Ki = 0 lies below a log axis
+            ax.plot(kp_m, ki.min() if below else ki_m, "v" if below else "*",
+                    color=f"C{3 + i}", mec="w", ms=11,
+                    label=f"{label}" + (", Ki = 0 (at the edge)" if below else ""))
+        if shown_markers:
+            ax.legend(loc="upper left", fontsize=7)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_title(_SCHEME_NAMES.get(scheme, scheme))
+        ax.set_xlabel(r"$K_p$ [u/rad]")
+        ax.grid(False)
+    axes[0, 0].set_ylabel(r"$K_i$ [u/rad per sample]")
+    fig.colorbar(mesh, ax=axes[0].tolist(), label="IAE of a 1 rad step [rad s] (blank: unstable)")
+    return fig
+
+
+def delay_mismatch(table):
+    """IAE of a set-point step against the error in the delay the controller assumes.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        :func:`paperlib.whatif.delay_mismatch`.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        IAE [rad s] (log axis) against ``D - Dm`` [samples]; one colour per
+        controller, one line style per model gain error; open circles mark
+        loops that are linearly unstable (their IAE is that of a
+        saturated oscillation).
+    """
+    fig, ax = plt.subplots(figsize=(8.5, 3.6))
+    styles = ["-", "--", ":", "-."]
+    errors = sorted(table["gain_error"].unique())
+    for i, label in enumerate(dict.fromkeys(table["controller"])):
+        for j, error in enumerate(errors):
+            part = table[(table["controller"] == label)
+                         & (table["gain_error"] == error)].sort_values("mismatch")
+            name = label if len(errors) == 1 else f"{label}, gain error {error:+.0%}"
+            ax.plot(part["mismatch"], part["iae"], styles[j % 4], marker=".", color=f"C{i}",
+                    label=name)
+            bad = part[~part["stable"]]
+            ax.plot(bad["mismatch"], bad["iae"], "o", mfc="none", color=f"C{i}", ms=8)
+    ax.plot([], [], "o", mfc="none", color="0.3", label="linearly unstable")
+    ax.set_yscale("log")
+    ax.set_xlabel(r"delay mismatch $D - D_m$ [samples] (true minus assumed)")
+    ax.set_ylabel("IAE [rad s]")
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    fig.tight_layout()
+    return fig
+
+
+def critical_gain_vs_delay(table, paper_with_delay=paper.CRITICAL_GAIN_WITH_DELAY,
+                           paper_no_delay=paper.CRITICAL_GAIN_NO_DELAY,
+                           paper_delay=paper.DELAY):
+    """The stability limit of the loop against the delay, in both conventions.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        :func:`paperlib.whatif.critical_gain_table`.
+    paper_with_delay, paper_no_delay : float
+        The paper's limits read off Figs. 6 and 7 (monic locus gain).
+    paper_delay : int
+        The paper's delay [samples].
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Left: the monic locus gain K of Figs. 6-7 against d, for the
+        difference equation (``z^-(d-2)``) and the paper's eq. (6)
+        (``z^-(d-1)``), with the paper's two values. Right: the largest Kp
+        [u per rad] of the PI loop alone, with a predictor that knows the
+        delay, and with one that keeps assuming the model's delay.
+    """
+    fig, (ax_k, ax_p) = plt.subplots(1, 2, figsize=(9.0, 3.6))
+    d = table["delay"]
+    ax_k.plot(d, table["locus_gain"], "o-", ms=3, label=r"difference equation, $z^{-(d-2)}$")
+    ax_k.plot(d, table["locus_gain_paper"], "s--", ms=3,
+              label=r"paper's eq. (6), $z^{-(d-1)}$")
+    ax_k.plot([paper_delay], [paper_with_delay], "r*", ms=10, label="paper, Fig. 6")
+    ax_k.plot([1], [paper_no_delay], "rX", ms=8, label="paper, Fig. 7 (no dead time)")
+    ax_k.set_yscale("log")
+    ax_k.set_xlabel("delay d [samples]")
+    ax_k.set_ylabel("critical gain K of the monic locus")
+    ax_k.set_title("root locus of eq. (6): K / ((z-1)(z-0.564))")
+    ax_k.legend(loc="upper right")
+    ax_p.plot(d, table["kp_plain"], "o-", ms=3, color=SCHEME_COLOURS["none"], label="PI alone")
+    ax_p.plot(d, table["kp_predictor"], "-", color=SCHEME_COLOURS["predictor"],
+              label="PI + predictor, right delay")
+    ax_p.plot(d, table["kp_predictor_fixed"], "s--", ms=3, color="C3",
+              label=f"PI + predictor assuming d = {paper_delay}")
+    ax_p.set_yscale("log")
+    ax_p.set_xlabel("true delay D [samples]")
+    ax_p.set_ylabel(r"largest stable $K_p$ [u/rad]")
+    ax_p.set_title(r"our loop ($z^{-(D-2)}$), channel gain 2")
+    ax_p.legend(loc="lower left")
+    fig.tight_layout()
+    return fig
+
+
+def estimator_bias(summary, coefficient="a1"):
+    """Bias of least squares and extended least squares against the noise level.
+
+    Parameters
+    ----------
+    summary : pandas.DataFrame
+        :func:`paperlib.whatif.bias_summary` of an
+        :func:`~paperlib.whatif.estimator_bias` table.
+    coefficient : str
+        The coefficient shown on every line (``a1`` carries the bias).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One panel per line (x, y, theta): mean error of the estimate with
+        +- 2 standard errors, LS and ELS.
+    """
+    s = summary.reset_index()
+    s = s[s["coefficient"] == coefficient]
+    lines = list(dict.fromkeys(s["line"]))
+    fig, axes = plt.subplots(1, len(lines), figsize=(3.2 * len(lines), 3.2), sharey=True,
+                             squeeze=False)
+    names = {"ls": "least squares", "els": "extended LS"}
+    for ax, line in zip(axes[0], lines, strict=True):
+        for i, method in enumerate(("ls", "els")):
+            part = s[(s["line"] == line) & (s["method"] == method)].sort_values("noise_level")
+            se = part["std"] / np.sqrt(part["runs"])
+            shift = (i - 0.5) * 0.02 * max(part["noise_level"].max(), 1e-12)
+            ax.errorbar(part["noise_level"] + shift, part["bias"], yerr=2 * se, marker="o",
+                        ms=4, capsize=3, label=names[method])
+        ax.axhline(0.0, color="k", lw=0.8)
+        ax.set_title(f"{coefficient} of the {line} line")
+        ax.set_xlabel("noise level (noise / input forcing)")
+    axes[0, 0].set_ylabel("bias of the estimate (mean error)")
+    axes[0, 0].legend(loc="upper left")
+    fig.tight_layout()
+    return fig
+
+
+def _case(model, kp, ki, predictor, horizon, true_delay, assumed_delay, gain_error):
+    """One case of :mod:`paperlib.whatif` from the panel's settings."""
+    dm = model.delay if assumed_delay is None else int(assumed_delay)
+    h = dm - 1 if horizon is None else min(int(horizon), dm)
+    return pd.DataFrame([{
+        "true_delay": model.delay if true_delay is None else int(true_delay),
+        "predictor_delay": dm, "horizon": h if predictor else 0, "kp": float(kp),
+        "ki": float(ki), "gain_error": float(gain_error), "pole_error": 0.0, "noise_std": 0.0,
+        "seed": 0, "scheme": "predictor" if predictor else "none"}])
+
+
+def response_and_locus(model, kp, ki, predictor=True, horizon=None, true_delay=None,
+                       assumed_delay=None, gain_error=0.0, t_max=5.0,
+                       duration=paper.STEP_DURATION_S, n_gains=120):
+    """A set-point step of one loop and its closed-loop poles as Kp sweeps up to beyond the limit.
+
+    Parameters
+    ----------
+    model : RobotModel
+        The plant (eq. 5 for the paper).
+    kp : float
+        Proportional gain [u per rad].
+    ki : float
+        Integral gain [u per rad per sample].
+    predictor : bool
+        With the predictor of section 5 (else the PI alone).
+    horizon : int, optional
+        Steps predicted (default ``Dm - 1``, the full horizon; clipped to ``Dm``).
+    true_delay : int, optional
+        The plant's delay D [samples] (default the model's).
+    assumed_delay : int, optional
+        The delay Dm of the predictor's model [samples] (default the model's).
+    gain_error : float
+        Relative error of the predictor model's input gains.
+    t_max : float
+        End of the time axis [s].
+    duration : float
+        Length of the simulated step [s] (the metrics use all of it).
+    n_gains : int
+        Gains on the traced locus.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Left: the heading (true, and what the PI is fed) for a 1 rad step,
+        with IAE and overshoot; right: the poles for ``Kp`` from 0 to 1.5
+        times :func:`paperlib.whatif.critical_kp` (colour = ``Kp``), the
+        poles at ``kp`` as red crosses and the unit circle. With the PI
+        alone and ``ki = 0`` this is the root locus of eq. (6) in the
+        loop's convention (``z^-(D-2)``).
+    """
+    case = _case(model, kp, ki, predictor, horizon, true_delay, assumed_delay, gain_error)
+    result, traj = wi.simulate_cases(model, case, duration=duration, trajectories=True)
+    row = result.iloc[0]
+    k_c = float(wi.critical_kp(model, case, kp_max=10.0)[0])
+    top = 1.5 * k_c if np.isfinite(k_c) else 3.0 * max(float(kp), 1e-3)
+    gains = np.linspace(0.0, top, int(n_gains))
+    poles = wi.loop_poles(model, case.loc[[0] * gains.size].reset_index(drop=True)
+                          .assign(kp=gains))
+    now = wi.loop_poles(model, case)[0]
+
+    fig, (ax_t, ax_z) = plt.subplots(1, 2, figsize=(9.0, 3.6),
+                                     gridspec_kw={"width_ratios": [1.5, 1.0]})
+    t = traj["t"]
+    with np.errstate(invalid="ignore"):
+        ax_t.plot(t, np.clip(traj["theta_true"][:, 0], -5, 5), label=r"heading $\theta$")
+        ax_t.plot(t, np.clip(traj["theta_fed"][:, 0], -5, 5), ":",
+                  label="fed to the PI" + (" (prediction)" if predictor else ""))
+    ax_t.axhline(paper.STEP_SETPOINT_RAD, color="k", ls="--", lw=0.8)
+    ax_t.set_xlim(0.0, t_max)
+    ax_t.set_ylim(-0.3, 1.8)
+    ax_t.set_xlabel("t [s]")
+    ax_t.set_ylabel(r"$\theta$ [rad]")
+    verdict = "stable" if row["stable"] else "UNSTABLE"
+    ax_t.set_title(f"{verdict}: IAE {row['iae']:.3f} rad s, overshoot {row['overshoot']:.0f} %")
+    ax_t.legend(loc="upper right", frameon=True, framealpha=0.9)
+    circle = np.exp(1j * np.linspace(0, 2 * np.pi, 361))
+    ax_z.plot(circle.real, circle.imag, "k", lw=0.8)
+    z = poles[:, np.abs(poles).max(axis=0) > 0]
+    dots = ax_z.scatter(z.real.ravel(), z.imag.ravel(), c=np.repeat(gains, z.shape[1]),
+                        s=2, cmap="viridis")
+    ax_z.plot(now.real, now.imag, "rx", ms=7, mew=1.5)
+    ax_z.set_xlim(-1.4, 1.4)
+    ax_z.set_ylim(-1.4, 1.4)
+    ax_z.set_aspect("equal")
+    ax_z.set_xlabel("Re z")
+    ax_z.set_ylabel("Im z")
+    limit = f"{k_c:.4f}" if np.isfinite(k_c) else "> 10"
+    ax_z.set_title(rf"poles for $K_p$ = 0..1.5 $K_{{p,c}}$; $K_{{p,c}}$ = {limit}")
+    fig.colorbar(dots, ax=ax_z, label=r"$K_p$ [u/rad]", shrink=0.8)
+    fig.tight_layout()
+    return fig
+
+
+def interactive_panel(model, kp=0.015, ki=0.0, predictor=False, gain_error=0.0):
+    """Sliders for the delays, gains, predictor and model error; redraws :func:`response_and_locus`.
+
+    Needs ipywidgets (and a live kernel to react). The controls: the
+    plant's delay, the delay the predictor assumes, Kp, Ki, predictor
+    on/off, horizon and the model's gain error.
+
+    Parameters
+    ----------
+    model : RobotModel
+        The plant.
+    kp, ki : float
+        Initial gains [u per rad], [u per rad per sample].
+    predictor : bool
+        Initially with the predictor.
+    gain_error : float
+        Initial gain error of the predictor's model.
+
+    Returns
+    -------
+    ipywidgets.VBox
+        The controls above the figure.
+    """
+    import ipywidgets as w
+    from IPython.display import display
+
+    d = model.delay
+    style = {"description_width": "initial"}
+    controls = {
+        "true_delay": w.IntSlider(d, 1, 3 * d, description="plant delay D", style=style),
+        "assumed_delay": w.IntSlider(d, 1, 3 * d, description="assumed delay Dm", style=style),
+        "kp": w.FloatLogSlider(kp, base=10, min=-3, max=0.5, step=0.02, readout_format=".4f",
+                               description="Kp [u/rad]", style=style),
+        "ki": w.FloatSlider(ki, min=0.0, max=0.02, step=0.0001, readout_format=".4f",
+                            description="Ki [u/rad/sample]", style=style),
+        "predictor": w.Checkbox(predictor, description="predictor"),
+        "horizon": w.IntSlider(d - 1, 0, 3 * d, description="horizon", style=style),
+        "gain_error": w.FloatSlider(gain_error, min=-0.5, max=0.5, step=0.05,
+                                    description="model gain error", style=style),
+    }
+
+    def draw(**settings):
+        fig = response_and_locus(model, **settings)
+        display(fig)
+        plt.close(fig)
+
+    out = w.interactive_output(draw, controls)
+    rows = [w.HBox([controls["true_delay"], controls["assumed_delay"], controls["horizon"]]),
+            w.HBox([controls["kp"], controls["ki"]]),
+            w.HBox([controls["predictor"], controls["gain_error"]])]
+    return w.VBox([*rows, out])

@@ -1,0 +1,70 @@
+"""Figures of notebook 06: Fig. 10 and the disturbance, mismatch and camera-noise panels."""
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+import pytest
+
+from paperlib import control as ctl
+from paperlib import figures
+from paperlib.model import PAPER_MODEL
+
+
+@pytest.fixture(scope="module")
+def runs():
+    plant = ctl.ModelPlant(PAPER_MODEL)
+    return {s: ctl.closed_loop(plant, 0.02, 1e-4, s, duration=3.0)
+            for s in ("none", "predictor", "smith")}
+
+
+def test_fig10_axes_markers_and_limits(runs):
+    fig = figures.fig10(runs)
+    full, zoom = fig.axes
+    assert full.get_ylim() == (-0.2, 1.2) and full.get_xlim() == (0.0, 15.0)
+    assert zoom.get_xlim() == (0.0, 2.0)
+    markers = {line.get_label(): line.get_marker() for line in full.get_lines()}
+    assert markers["PI, no compensation"] == "^"
+    assert markers["PI + predictor (eq. 5)"] == "o"
+    assert markers["PI + Smith predictor"] == "s"
+    np.testing.assert_array_equal(full.get_lines()[2].get_ydata(), runs["predictor"]["theta"])
+    plt.close(fig)
+    fig = figures.fig10(runs, zoom=None)
+    assert len(fig.axes) == 1
+    plt.close(fig)
+
+
+def test_fig10_rejects_unknown_scheme_and_empty(runs):
+    with pytest.raises(ValueError, match="unknown scheme"):
+        figures.fig10({"pid": runs["none"]})
+    with pytest.raises(ValueError, match="empty"):
+        figures.fig10({})
+
+
+def test_response_panels_one_axes_per_panel(runs):
+    t = runs["none"]["t"]
+    panels = {"a": {"none": (t, runs["none"]["theta"])},
+              "b": {"delay 7": (t, runs["smith"]["theta"]), "delay 9": (t, 0 * t)}}
+    fig = figures.response_panels(panels, setpoint=1.0, xlim=(0, 3), marks={"b": 1.5})
+    assert [ax.get_title() for ax in fig.axes] == ["a", "b"]
+    labels = [ln.get_label() for ln in fig.axes[1].get_lines()
+              if not ln.get_label().startswith("_")]
+    assert labels == ["delay 7", "delay 9"]
+    assert any(np.allclose(line.get_xdata(), 1.5) for line in fig.axes[1].get_lines())
+    plt.close(fig)
+    with pytest.raises(ValueError, match="empty"):
+        figures.response_panels({})
+
+
+def test_settling_vs_noise_clips_inf_to_the_axis():
+    table = pd.DataFrame({"heading_noise_rad": [0.0, 0.02, 0.0, 0.02],
+                          "scheme": ["none", "none", "predictor", "predictor"],
+                          "median": [1.0, 1.0, 0.5, 0.8], "min": [1.0, 0.9, 0.5, 0.7],
+                          "max": [1.0, 1.1, 0.5, np.inf]})
+    fig = figures.settling_vs_noise(table)
+    ax = fig.axes[0]
+    top = ax.get_ylim()[1]
+    assert np.isfinite(top) and top > 1.1
+    assert len(ax.containers) == 2                    # one errorbar per scheme
+    plt.close(fig)
+    with pytest.raises(ValueError, match="columns"):
+        figures.settling_vs_noise(table.drop(columns="max"))

@@ -1,0 +1,80 @@
+"""Figures of notebook 07: each returns a Figure with the expected panels and contents."""
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pytest
+from matplotlib.figure import Figure
+
+from paperlib import figures, paper
+from paperlib import whatif as wi
+from paperlib.model import PAPER_MODEL
+
+
+@pytest.fixture(autouse=True)
+def _close():
+    yield
+    plt.close("all")
+
+
+def test_stability_map_one_panel_per_scheme_and_markers():
+    table = wi.stability_map(PAPER_MODEL, np.geomspace(0.005, 2.0, 8), [1e-4, 1e-3],
+                             duration=2.0)
+    fig = figures.stability_map(table, markers={"tuned": ("predictor", 0.16, 0.0)},
+                                critical={"none": wi.loop_critical_gain(PAPER_MODEL)})
+    assert isinstance(fig, Figure)
+    panels = [ax for ax in fig.axes if ax.get_title()]
+    assert [ax.get_title() for ax in panels] == ["PI alone", "PI + predictor"]
+    assert len(fig.axes) == 3                                   # and the colour bar
+    labels = panels[1].get_legend_handles_labels()[1]
+    assert labels == ["tuned, Ki = 0 (at the edge)"]           # Ki = 0 drawn at the edge
+    marker = [ln for ln in panels[1].get_lines() if ln.get_label() == labels[0]][0]
+    assert marker.get_ydata()[0] == pytest.approx(1e-4)
+
+
+def test_delay_mismatch_marks_the_unstable_loops():
+    table = wi.delay_mismatch(PAPER_MODEL, {"pred": ("predictor", 0.16, 0.0)}, [-1, 0, 1],
+                              duration=3.0)
+    fig = figures.delay_mismatch(table)
+    ax = fig.axes[0]
+    open_circles = [ln for ln in ax.get_lines() if ln.get_marker() == "o" and ln.get_xdata().size]
+    assert sorted(open_circles[0].get_xdata()) == [-1, 1]      # only the mismatched loops
+    assert ax.get_yscale() == "log"
+
+
+def test_critical_gain_figure_shows_the_paper_values():
+    table = wi.critical_gain_table(PAPER_MODEL, range(1, 10))
+    fig = figures.critical_gain_vs_delay(table)
+    assert len(fig.axes) == 2
+    star = [ln for ln in fig.axes[0].get_lines() if ln.get_label() == "paper, Fig. 6"][0]
+    assert (star.get_xdata()[0], star.get_ydata()[0]) == (paper.DELAY,
+                                                          paper.CRITICAL_GAIN_WITH_DELAY)
+    curve = fig.axes[0].get_lines()[1]                          # the paper's z^-(d-1)
+    assert curve.get_ydata()[7] == pytest.approx(0.0728, abs=1e-4)
+
+
+def test_estimator_bias_one_panel_per_line():
+    table = wi.estimator_bias(noise_levels=(0.0, 1.0), seeds=range(3), n_samples=400)
+    fig = figures.estimator_bias(wi.bias_summary(table))
+    assert [ax.get_title() for ax in fig.axes] == ["a1 of the theta line", "a1 of the x line",
+                                                   "a1 of the y line"]
+
+
+def test_response_and_locus_says_whether_the_loop_is_stable():
+    k_c = wi.loop_critical_gain(PAPER_MODEL)
+    calm = figures.response_and_locus(PAPER_MODEL, 0.5 * k_c, 0.0, predictor=False)
+    wild = figures.response_and_locus(PAPER_MODEL, 1.2 * k_c, 0.0, predictor=False)
+    assert calm.axes[0].get_title().startswith("stable")
+    assert wild.axes[0].get_title().startswith("UNSTABLE")
+    assert f"{k_c:.4f}" in calm.axes[1].get_title()
+    crosses = [ln for ln in wild.axes[1].get_lines() if ln.get_marker() == "x"][0]
+    assert np.hypot(crosses.get_xdata(), crosses.get_ydata()).max() > 1.0
+
+
+def test_interactive_panel_has_the_controls(capsys):
+    pytest.importorskip("ipywidgets")
+    panel = figures.interactive_panel(PAPER_MODEL, kp=0.02)
+    sliders = [c for row in panel.children[:-1] for c in row.children]
+    names = [c.description for c in sliders]
+    assert names == ["plant delay D", "assumed delay Dm", "horizon", "Kp [u/rad]",
+                     "Ki [u/rad/sample]", "predictor", "model gain error"]
+    assert sliders[0].value == PAPER_MODEL.delay and sliders[3].value == pytest.approx(0.02)
