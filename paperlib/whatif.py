@@ -1053,24 +1053,22 @@ def critical_gain_table(model, delays):
         ``kp_predictor_fixed`` (a predictor that keeps assuming
         ``model.delay`` while the plant has ``d``: :func:`critical_kp`).
     """
-    from .rootlocus import monic_theta_tf
+    from .analysis import critical_gain_vs_delay
 
-    delays = np.atleast_1d(np.asarray(delays))
-    if delays.size == 0 or (delays != np.round(delays)).any() or (delays < 1).any():
-        raise ValueError("delays must be a non-empty list of whole numbers of samples >= 1.")
-    delays = delays.astype(int)
+    # the root-locus limits in both conventions (validates ``delays`` too)
+    loop = critical_gain_vs_delay(model, np.atleast_1d(delays))
+    locus_paper = critical_gain_vs_delay(model, loop["delay"], extra_delay=1)["critical_gain"]
+    delays = loop["delay"].to_numpy()
     variants = [model.with_changes(delay=int(d)) for d in delays]
-    locus = np.array([critical_gain(monic_theta_tf(m)) for m in variants])
-    locus_paper = np.array([critical_gain(monic_theta_tf(m, extra_delay=1)) for m in variants])
     fixed = pd.DataFrame({"true_delay": delays, "predictor_delay": model.delay,
                           "horizon": model.delay - 1, "kp": 0.0, "ki": 0.0, "gain_error": 0.0,
                           "pole_error": 0.0, "noise_std": 0.0, "seed": 0, "scheme": "predictor"})
     kp_max = 2.0 * loop_critical_gain(model, "predictor")
     return pd.DataFrame({
         "delay": delays,
-        "locus_gain": locus,
-        "locus_gain_paper": locus_paper,
-        "kp_plain": locus / model.theta_gain(),
+        "locus_gain": loop["critical_gain"].to_numpy(),
+        "locus_gain_paper": locus_paper.to_numpy(),
+        "kp_plain": loop["controller_gain"].to_numpy(),
         "kp_predictor": [loop_critical_gain(m, "predictor") for m in variants],
         "kp_predictor_fixed": critical_kp(model, fixed, kp_max=kp_max),
     })

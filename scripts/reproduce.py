@@ -46,8 +46,10 @@ def main(argv=None):
     paths = sorted(NOTEBOOKS.glob(f"{args.only}*.ipynb"))
     if not paths:
         raise SystemExit(f"no notebook in {NOTEBOOKS.name}/ starts with {args.only!r}")
-    if not args.only:
-        shutil.rmtree(figures_dir() / "summary", ignore_errors=True)  # no stale records
+    if not args.only:      # a full run leaves no stale figure or record behind
+        shutil.rmtree(figures_dir() / "summary", ignore_errors=True)
+        for old in figures_dir().glob("*.png"):
+            old.unlink()
     total = 0.0
     for path in paths:
         seconds = execute(path, args.in_place)

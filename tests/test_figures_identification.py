@@ -83,12 +83,3 @@ def test_experiment_figures():
     table = experiments.excitation_study(amplitudes=(3.0, 10.0), seeds=[0], n=300)
     fig = figures.excitation_plot(experiments.excitation_summary(table))
     assert len(fig.axes) == 3
-
-
-def test_save_and_show_writes_the_png_and_closes_the_figure(tmp_path, monkeypatch):
-    monkeypatch.setenv("PAPERLIB_FIGURES", str(tmp_path))
-    fig = figures.fig05_prbs_data(datasets.load("prbs_identification"))
-    image = figures.save_and_show(fig, "test_fig")
-    assert (tmp_path / "test_fig.png").is_file()
-    assert image.data[:8] == b"\x89PNG\r\n\x1a\n"
-    assert fig.number not in plt.get_fignums()

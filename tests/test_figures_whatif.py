@@ -43,7 +43,7 @@ def test_delay_mismatch_marks_the_unstable_loops():
 
 def test_critical_gain_figure_shows_the_paper_values():
     table = wi.critical_gain_table(PAPER_MODEL, range(1, 10))
-    fig = figures.critical_gain_vs_delay(table)
+    fig = figures.stability_limits_vs_delay(table)
     assert len(fig.axes) == 2
     star = [ln for ln in fig.axes[0].get_lines() if ln.get_label() == "paper, Fig. 6"][0]
     assert (star.get_xdata()[0], star.get_ydata()[0]) == (paper.DELAY,

@@ -21,8 +21,7 @@ def _source(cell):
 
 def test_the_seven_notebooks_are_there():
     names = [p.name[:2] for p in NOTEBOOKS]
-    assert names == ["01", "02", "03", "04", "05", "06", "07"][: len(names)]
-    assert len(names) >= 1
+    assert names == ["01", "02", "03", "04", "05", "06", "07"]
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)

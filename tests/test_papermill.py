@@ -59,5 +59,5 @@ def test_parameterised_run_uses_the_injected_parameter(tmp_path, monkeypatch):
     assert any(a[1] != b[1] for a, b in zip(iae_new, iae_old, strict=True))
 
     written = {p.name for p in (tmp_path / "figures").glob("*.png")}
-    assert "fig07_delay_mismatch.png" in written
+    assert "nb07_delay_mismatch.png" in written
     assert (tmp_path / "figures" / "summary" / "07_what_if.json").exists()

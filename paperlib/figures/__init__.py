@@ -19,26 +19,50 @@ from .identification import (
     prbs_vs_step_spectra,
     residual_tests_plot,
     sampling_time_plot,
-    save_and_show,
     validation_plot,
 )
 from .prediction import fig8, fig9, prediction_error
 from .records import field_view, record_panels
 from .system import manoeuvre
 from .whatif import (
-    critical_gain_vs_delay,
     delay_mismatch,
     estimator_bias,
     interactive_panel,
     response_and_locus,
+    stability_limits_vs_delay,
     stability_map,
 )
 
-__all__ = ["critical_gain_curve", "fig6", "fig7", "fig8", "fig9", "field_view", "manoeuvre",
-           "prediction_error", "record_panels", "root_locus", "save", "set_style"]
-__all__ += ["dead_time_zoom", "els_convergence", "excitation_plot", "fig04_step_response",
-            "fig05_prbs_data", "open_closed_loop_plot", "prbs_vs_step_spectra",
-            "residual_tests_plot", "sampling_time_plot", "save_and_show", "validation_plot"]
-__all__ += ["critical_gain_vs_delay", "delay_mismatch", "estimator_bias", "interactive_panel",
-            "response_and_locus", "stability_map"]
-__all__ += ["fig10", "response_panels", "settling_vs_noise"]
+__all__ = [
+    "critical_gain_curve",
+    "dead_time_zoom",
+    "delay_mismatch",
+    "els_convergence",
+    "estimator_bias",
+    "excitation_plot",
+    "field_view",
+    "fig04_step_response",
+    "fig05_prbs_data",
+    "fig10",
+    "fig6",
+    "fig7",
+    "fig8",
+    "fig9",
+    "interactive_panel",
+    "manoeuvre",
+    "open_closed_loop_plot",
+    "prbs_vs_step_spectra",
+    "prediction_error",
+    "record_panels",
+    "residual_tests_plot",
+    "response_and_locus",
+    "response_panels",
+    "root_locus",
+    "sampling_time_plot",
+    "save",
+    "set_style",
+    "settling_vs_noise",
+    "stability_limits_vs_delay",
+    "stability_map",
+    "validation_plot",
+]

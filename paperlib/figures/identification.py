@@ -9,35 +9,9 @@ from scipy import signal
 
 from .. import paper
 from ..model import OUTPUTS
-from ..paths import figures_dir
-from .common import save
 from .records import record_panels
 
 _LABELS = {"x": "x [px]", "y": "y [px]", "theta": r"$\theta$ [rad]"}
-
-
-def save_and_show(fig, name):
-    """Save a figure to ``figures/<name>.png`` and return that PNG for display in a notebook.
-
-    The matplotlib figure is closed, so a notebook shows the saved picture,
-    the same under any matplotlib backend (inline or Agg): the stored output
-    does not depend on how the notebook was run.
-
-    Parameters
-    ----------
-    fig : matplotlib.figure.Figure
-    name : str
-        File name without extension.
-
-    Returns
-    -------
-    IPython.display.Image
-    """
-    from IPython.display import Image
-
-    filename = save(fig, name)
-    plt.close(fig)
-    return Image(filename=str(figures_dir() / filename))
 
 
 def _mark_dead_time(ax, step_time, dead_time, text=True):

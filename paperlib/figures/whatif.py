@@ -116,7 +116,7 @@ def delay_mismatch(table):
     return fig
 
 
-def critical_gain_vs_delay(table, paper_with_delay=paper.CRITICAL_GAIN_WITH_DELAY,
+def stability_limits_vs_delay(table, paper_with_delay=paper.CRITICAL_GAIN_WITH_DELAY,
                            paper_no_delay=paper.CRITICAL_GAIN_NO_DELAY,
                            paper_delay=paper.DELAY):
     """The stability limit of the loop against the delay, in both conventions.
