@@ -85,6 +85,48 @@ def perturbed_model(model, gain_error=0.0, pole_error=0.0, delay=None):
                               delay=model.delay if delay is None else int(delay))
 
 
+def cases_for_gains(gains, seeds=(0,), noise_std=0.0, true_delay=None, model=PAPER_MODEL,
+                    **extra):
+    """The cases of :func:`simulate_cases` for tuned loops: every loop of ``gains`` x every seed.
+
+    Parameters
+    ----------
+    gains : pandas.DataFrame
+        One row per loop, indexed by scheme (or with a ``scheme`` column):
+        ``kp`` [u per rad], ``ki`` [u per rad per sample] and optionally
+        ``horizon`` [samples] (default ``model.delay - 1`` for a compensated
+        loop, 0 for ``"none"``), e.g. the ``best`` rows of :func:`tune_pi_simc`.
+    seeds : sequence of int
+        Measurement-noise seeds.
+    noise_std : float
+        Measurement noise on theta [rad].
+    true_delay : int, optional
+        The plant's delay [samples]; default the model's (a perfect model).
+    model : RobotModel
+        Gives the predictor's delay.
+    **extra
+        Further columns, the same for every case (``disturbance=...``, or a label).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per loop and seed, loops outermost.
+    """
+    table = gains.reset_index() if "scheme" not in gains.columns else gains
+    if table.empty or not {"scheme", "kp", "ki"} <= set(table.columns):
+        raise ValueError("gains must have one row per loop with a scheme (index or column), "
+                         "kp and ki; e.g. the best rows of tune_pi_simc.")
+    d = model.delay
+    rows = []
+    for loop in table.itertuples(index=False):
+        horizon = 0 if loop.scheme == "none" else int(getattr(loop, "horizon", d - 1))
+        rows += [dict(true_delay=d if true_delay is None else int(true_delay),
+                      predictor_delay=d, horizon=horizon, kp=float(loop.kp), ki=float(loop.ki),
+                      gain_error=0.0, pole_error=0.0, noise_std=float(noise_std), seed=int(k),
+                      scheme=loop.scheme, **extra) for k in np.atleast_1d(seeds)]
+    return pd.DataFrame(rows)
+
+
 def validate_cases(cases, duration=paper.STEP_DURATION_S):
     """Check a ``cases`` table and return a clean copy with the optional columns filled.
 

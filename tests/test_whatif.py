@@ -297,3 +297,20 @@ def test_critical_gain_table_conventions():
     assert table.loc[9, "kp_predictor_fixed"] < 0.2 * table.loc[9, "kp_predictor"]
     with pytest.raises(ValueError, match="delays"):
         wi.critical_gain_table(PAPER_MODEL, [0])
+
+
+def test_cases_for_gains_expands_loops_by_seeds_and_runs():
+    gains = pd.DataFrame({"kp": [0.01, 0.05], "ki": [1e-4, 1e-3], "horizon": [0, 5]},
+                         index=pd.Index(["none", "predictor"], name="scheme"))
+    cases = wi.cases_for_gains(gains, seeds=[3, 4], noise_std=0.01, true_delay=9, push="a")
+    assert list(cases.scheme) == ["none", "none", "predictor", "predictor"]
+    assert list(cases.seed) == [3, 4, 3, 4]
+    assert list(cases.horizon) == [0, 0, 5, 5]
+    assert (cases.true_delay == 9).all() and (cases.predictor_delay == PAPER_MODEL.delay).all()
+    assert (cases.push == "a").all()
+    runs = wi.simulate_cases(PAPER_MODEL, cases, duration=2.0)
+    assert len(runs) == 4 and runs.loc[2, "kp"] == 0.05
+    default = wi.cases_for_gains(gains.drop(columns="horizon"))
+    assert list(default.horizon) == [0, PAPER_MODEL.delay - 1]
+    with pytest.raises(ValueError, match="one row per loop"):
+        wi.cases_for_gains(pd.DataFrame({"kp": [0.1]}))
