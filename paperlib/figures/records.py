@@ -39,8 +39,8 @@ def record_panels(data, t_max=None, title=None, inputs_ylim=None, position_ylim=
     for ax, lim in zip(axes, (inputs_ylim, position_ylim, theta_ylim), strict=True):
         if lim is not None:
             ax.set_ylim(*lim)
-    for ax in axes[:2]:
-        ax.legend(loc="upper left", ncol=2)
+    for ax in axes[:2]:      # beside the panel: a PRBS fills the whole axes
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0))
     if title:
         axes[0].set_title(title)
     axes[2].set_xlim(t[0], t[-1])
