@@ -1,9 +1,11 @@
 """The notebooks keep the template that makes them parameterisable, comparable and teachable."""
 
+import ast
 import json
 import re
 from pathlib import Path
 
+import papermill
 import pytest
 
 FOLDER = Path(__file__).resolve().parent.parent / "notebooks"
@@ -53,3 +55,12 @@ def test_stored_outputs_are_clean_and_in_order(path):
             assert out["output_type"] != "error"
             assert out.get("name") != "stderr", f"stderr output in: {_source(cell)[:60]}"
             assert not MACHINE_PATH.search(json.dumps(out)), "a machine path in an output"
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+def test_papermill_sees_every_parameter(path):
+    cell = next(c for c in _cells(path) if "parameters" in c["metadata"].get("tags", []))
+    assigned = {t.id for node in ast.parse(_source(cell)).body if isinstance(node, ast.Assign)
+                for t in node.targets if isinstance(t, ast.Name)}
+    assert assigned, "the parameters cell assigns something"
+    assert set(papermill.inspect_notebook(str(path))) == assigned
