@@ -430,6 +430,27 @@ def loop_critical_gain(model, scheme="none", horizon=None):
     return critical_gain(model.with_changes(delay=remaining).theta_tf(single_input=True))
 
 
+def _score_grid(model, cases, duration, setpoint, quantise, max_settling, max_overshoot,
+                none_message):
+    """Run the grid cases of a tuning rule and pick its best point.
+
+    The best point has the least mean IAE among the stable points whose every
+    seed settles (5 %) by ``max_settling`` [s] with overshoot <= ``max_overshoot``
+    [%]. Shared by :func:`tune_pi` and :func:`tune_pi_simc`.
+    """
+    runs = simulate_cases(model, cases, duration=duration, setpoint=setpoint, quantise=quantise)
+    grid = runs.groupby(["kp", "ki"], sort=False).agg(
+        stable=("stable", "all"), settled=("settled", "all"), iae=("iae", "mean"),
+        rise_time=("rise_time", "mean"), settling_time=("settling_time", "mean"),
+        overshoot=("overshoot", "max"), worst_settling=("settling_time", "max")).reset_index()
+    grid["admissible"] = (grid["stable"] & (grid["worst_settling"] <= max_settling)
+                          & (grid["overshoot"] <= max_overshoot))
+    if not grid["admissible"].any():
+        raise ValueError(none_message.format(max_overshoot=max_overshoot,
+                                             max_settling=max_settling))
+    return grid.loc[grid.loc[grid["admissible"], "iae"].idxmin()].copy(), grid
+
+
 def tune_pi(model, scheme="none", horizon=None, kp_grid=None, ki_grid=None,
             max_overshoot=25.0, max_settling=None, noise_std=0.0, n_seeds=1, quantise=False,
             duration=paper.STEP_DURATION_S, setpoint=paper.STEP_SETPOINT_RAD, true_delay=None):
@@ -500,18 +521,11 @@ def tune_pi(model, scheme="none", horizon=None, kp_grid=None, ki_grid=None,
         "horizon": h, "kp": pairs[:, 0], "ki": pairs[:, 1], "gain_error": 0.0,
         "pole_error": 0.0, "noise_std": float(noise_std), "seed": pairs[:, 2].astype(int),
         "scheme": scheme})
-    runs = simulate_cases(model, cases, duration=duration, setpoint=setpoint, quantise=quantise)
-    grid = runs.groupby(["kp", "ki"], sort=False).agg(
-        stable=("stable", "all"), settled=("settled", "all"), iae=("iae", "mean"),
-        rise_time=("rise_time", "mean"), settling_time=("settling_time", "mean"),
-        overshoot=("overshoot", "max"), worst_settling=("settling_time", "max")).reset_index()
     max_settling = duration / 2 if max_settling is None else float(max_settling)
-    grid["admissible"] = (grid["stable"] & (grid["worst_settling"] <= max_settling)
-                          & (grid["overshoot"] <= max_overshoot))
-    if not grid["admissible"].any():
-        raise ValueError(f"no grid point has overshoot <= {max_overshoot} % and settles "
-                         f"within {max_settling} s; widen kp_grid/ki_grid or relax the limits.")
-    best = grid.loc[grid.loc[grid["admissible"], "iae"].idxmin()].copy()
+    best, grid = _score_grid(model, cases, duration, setpoint, quantise, max_settling,
+                             max_overshoot, "no grid point has overshoot <= {max_overshoot} % and "
+                             "settles within {max_settling} s; widen kp_grid/ki_grid or relax "
+                             "the limits.")
     best["critical_gain"] = k_c
     grid.attrs.update(scheme=scheme, critical_gain=k_c, max_overshoot=max_overshoot,
                       noise_std=float(noise_std), n_seeds=int(n_seeds), quantise=bool(quantise))
@@ -622,19 +636,11 @@ def tune_pi_simc(model, scheme="none", horizon=None, kp_grid=None,
         "ki": simc_integral_gain(kp, model.theta_gain(), factor), "gain_error": 0.0,
         "pole_error": 0.0, "noise_std": float(noise_std),
         "seed": np.tile(seeds, kp_grid.size), "scheme": scheme})
-    runs = simulate_cases(model, cases, duration=duration, setpoint=setpoint, quantise=quantise)
-    grid = runs.groupby(["kp", "ki"], sort=False).agg(
-        stable=("stable", "all"), settled=("settled", "all"), iae=("iae", "mean"),
-        rise_time=("rise_time", "mean"), settling_time=("settling_time", "mean"),
-        overshoot=("overshoot", "max"), worst_settling=("settling_time", "max")).reset_index()
     max_settling = duration / 2 if max_settling is None else float(max_settling)
-    grid["admissible"] = (grid["stable"] & (grid["worst_settling"] <= max_settling)
-                          & (grid["overshoot"] <= max_overshoot))
-    if not grid["admissible"].any():
-        raise ValueError(f"no Kp of the grid has overshoot <= {max_overshoot} % and settles "
-                         f"within {max_settling} s for every seed; widen kp_grid, relax the "
-                         "limits or lower the noise.")
-    best = grid.loc[grid.loc[grid["admissible"], "iae"].idxmin()].copy()
+    best, grid = _score_grid(model, cases, duration, setpoint, quantise, max_settling,
+                             max_overshoot, "no Kp of the grid has overshoot <= {max_overshoot} % "
+                             "and settles within {max_settling} s for every seed; widen kp_grid, "
+                             "relax the limits or lower the noise.")
     best["critical_gain"] = k_c
     best = pd.concat([pd.Series({"scheme": scheme, "horizon": h}, dtype=object), best])
     grid.attrs.update(scheme=scheme, horizon=h, critical_gain=k_c, factor=float(factor),
