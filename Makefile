@@ -1,5 +1,6 @@
 # Two commands for a fresh clone:  make reproduce   and   make test
-PYTHON ?= python3.11
+# python3.11 if it is on the path, else python3 (which must then be 3.11)
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
@@ -12,7 +13,8 @@ venv: $(STAMP)
 
 # Rebuilt whenever the pinned environment or the package metadata change.
 $(STAMP): environment.txt pyproject.toml
-	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "$(PYTHON) not found: set PYTHON=/path/to/python3.11"; exit 1; }
+	@$(PYTHON) -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))' 2>/dev/null || \
+	  { echo "Python 3.11 not found (PYTHON=$(PYTHON)): set PYTHON=/path/to/python3.11"; exit 1; }
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -r environment.txt
