@@ -50,7 +50,9 @@ def test_data_error_is_a_value_error():
 def test_small_jitter_in_t_is_accepted():
     data = make()
     data.loc[5, "t"] += 1e-6                           # far below UNIFORM_RTOL * dt
-    validate_data(data)
+    clean = validate_data(data)
+    assert clean["t"].iloc[5] == data["t"].iloc[5]     # accepted and kept, not resampled
+    assert list(clean.columns) == ["t", "u1", "u2", "x", "y", "theta"]
 
 
 def test_check_delay():
