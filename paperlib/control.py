@@ -708,12 +708,11 @@ def closed_loop(plant, kp, ki, scheme="none", horizon=None, model=None, weights=
     k_dist = _sample_at(disturbance_time, duration, dt)
     k_jump = _sample_at(output_step_time, duration, dt)
     controller = make_controller(model, kp, ki, scheme, horizon, weights, command_limits)
-    true_pose = getattr(plant, "true_pose", None)
     rec = np.empty((n, 9))
-    measurement = plant.reset(initial=initial, seed=seed)
+    measurement = tuple(plant.reset(initial=initial, seed=seed)[list(_POSE)])
     with np.errstate(over="ignore", invalid="ignore"):     # an unstable loop may diverge
         _run(plant, controller, rec, measurement, n, setpoint, weights, disturbance, k_dist,
-             output_step, k_jump, true_pose)
+             output_step, k_jump)
     df = pd.DataFrame(rec, columns=["theta", "theta_fed", "u", "u1", "u2", "disturbance",
                                     "x", "y", "theta_true"])
     df.insert(0, "setpoint", float(setpoint))
@@ -723,24 +722,51 @@ def closed_loop(plant, kp, ki, scheme="none", horizon=None, model=None, weights=
     return df
 
 
+_POSE = ("x", "y", "theta")
+
+
+def _plant_calls(plant):
+    """``(step, true_theta)`` of a plant as functions of plain floats.
+
+    ``step(u1, u2, torque) -> (x, y, theta)``; ``true_theta() -> float`` (NaN
+    when the plant has no ``true_pose``). Uses the robot's Series-free
+    ``step_values`` and ``true_values`` when it has them.
+    """
+    if callable(getattr(plant, "step_values", None)):
+        step = plant.step_values
+    else:
+        def step(u1, u2, torque, **extra):
+            return tuple(plant.step(u1, u2, torque=torque, **extra)[list(_POSE)])
+    if callable(getattr(plant, "true_values", None)):
+        def true_theta():
+            return plant.true_values()[2]
+    elif callable(getattr(plant, "true_pose", None)):
+        def true_theta():
+            return float(plant.true_pose()["theta"])
+    else:
+        def true_theta():
+            return np.nan
+    return step, true_theta
+
+
 def _run(plant, controller, rec, measurement, n, setpoint, weights, disturbance, k_dist,
-         output_step, k_jump, true_pose):
+         output_step, k_jump):
     """The sample loop of :func:`closed_loop` (fills ``rec`` in place)."""
     w1, w2 = weights
+    step, true_theta = _plant_calls(plant)
     for k in range(n):
-        u, fed = controller.update(setpoint, measurement["theta"])
+        x, y, theta = measurement
+        u, fed = controller.update(setpoint, theta)
         u = float(u[0])
         torque = disturbance if k >= k_dist else 0.0
-        truth = true_pose()["theta"] if callable(true_pose) else np.nan
-        rec[k] = (measurement["theta"], float(fed[0]), u, w1 * u, w2 * u, torque,
-                  measurement["x"], measurement["y"], truth)
+        rec[k] = (theta, float(fed[0]), u, w1 * u, w2 * u, torque, x, y, true_theta())
         if k == n - 1:
             break
         if output_step:
             jump = output_step if k + 1 == k_jump else 0.0
-            measurement = plant.step(w1 * u, w2 * u, torque=torque, heading_jump=jump)
+            measurement = step(w1 * u, w2 * u, torque, heading_jump=jump)
         else:
-            measurement = plant.step(w1 * u, w2 * u, torque=torque)
+            measurement = step(w1 * u, w2 * u, torque)
 
 
 def _sample_at(time, duration, dt):

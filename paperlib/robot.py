@@ -379,6 +379,8 @@ class VirtualRobot:
         self._ang_decay = math.exp(-h * self._ang_damping / p.inertia)
         self._rim_per_unit = p.wheel_radius * p.servo_speed_per_unit
         self._width_m = p.field_width_px / p.px_per_m_x
+        # largest half extent of the rotated square (at 45 degrees), with a margin
+        self._max_half_extent = 0.5 * p.size * math.sqrt(2) * (1 + 1e-9)
         self._height_m = p.field_height_px / p.px_per_m_y
 
     # -- public interface -----------------------------------------------------------------
@@ -468,7 +470,16 @@ class VirtualRobot:
             at the next control sample (``x, y`` in px rounded to whole pixels,
             ``theta`` in rad, unwrapped).
         """
-        return pd.Series(self._step(u1, u2, torque), index=list(POSE), dtype=float)
+        return pd.Series(self.step_values(u1, u2, torque), index=list(POSE), dtype=float)
+
+    def step_values(self, u1, u2, torque=0.0):
+        """:meth:`step` returning a plain tuple ``(x, y, theta)`` instead of a Series.
+
+        The same simulation; for loops that call it thousands of times (a
+        closed-loop run calls it once per sample, and building a Series costs
+        as much as the physics of a sample).
+        """
+        return self._step(u1, u2, torque)
 
     def run(self, u1, u2, initial=None, seed=None):
         """Open-loop experiment: :meth:`reset`, then :meth:`step` for every sample.
@@ -508,9 +519,12 @@ class VirtualRobot:
 
     def true_pose(self):
         """The robot's actual pose now, without camera delay or noise: ``x, y`` [px], ``theta``."""
+        return pd.Series(self.true_values(), index=list(POSE), dtype=float)
+
+    def true_values(self):
+        """:meth:`true_pose` as a plain tuple ``(x, y, theta)`` [px, px, rad]."""
         p = self.params
-        return pd.Series([self._X * p.px_per_m_x, self._Y * p.px_per_m_y, self._theta],
-                         index=list(POSE), dtype=float)
+        return (self._X * p.px_per_m_x, self._Y * p.px_per_m_y, self._theta)
 
     # -- the simulation ---------------------------------------------------------------------
     def _step(self, u1, u2, torque):
@@ -583,6 +597,11 @@ class VirtualRobot:
         the forward speed: ``v <- v (1 - (1 + e) n_h^2)`` with ``n_h`` the
         component of the heading along the wall normal and ``e`` the restitution.
         """
+        r = self._max_half_extent
+        if r <= self._X <= self._width_m - r and r <= self._Y <= self._height_m - r:
+            # clear of every wall whatever the heading: the common case, checked cheaply
+            self._contact = [False, False, False, False]
+            return
         e = self.params.wall_restitution
         hx, hy = self._half_extent(self._theta)
         c, s = math.cos(self._theta), math.sin(self._theta)

@@ -45,6 +45,19 @@ def test_run_is_reset_plus_step_loop():
     assert list(data.columns) == ["t", "u1", "u2", "x", "y", "theta"]
 
 
+def test_step_values_and_true_values_are_step_and_true_pose_without_the_series():
+    u1, u2 = _prbs_pair(120)
+    a, b = VirtualRobot(seed=7), VirtualRobot(seed=7)
+    a.reset(CENTRE)
+    b.reset(CENTRE)
+    for k in range(len(u1)):
+        series = a.step(u1[k], u2[k], torque=1e-3 * (k % 3))
+        values = b.step_values(u1[k], u2[k], torque=1e-3 * (k % 3))
+        assert isinstance(values, tuple)
+        assert tuple(series[list(POSE)]) == values
+        assert tuple(a.true_pose()[list(POSE)]) == b.true_values()
+
+
 def test_commands_saturate_and_quantise():
     n = 60
     big = VirtualRobot(seed=1).run(np.full(n, 100.0), np.full(n, -100.0), initial=CENTRE)
