@@ -68,3 +68,25 @@ def test_settling_vs_noise_clips_inf_to_the_axis():
     plt.close(fig)
     with pytest.raises(ValueError, match="columns"):
         figures.settling_vs_noise(table.drop(columns="max"))
+
+
+def test_settling_vs_gain_one_curve_per_loop_and_the_target_line():
+    table = pd.DataFrame({"scheme": ["none"] * 2 + ["predictor"] * 4,
+                          "horizon": [0, 0, 5, 5, 7, 7], "factor": 64.0,
+                          "kp": [0.01, 0.02, 0.01, 0.02, 0.01, 0.02],
+                          "settling_median": [0.8, np.inf, 0.6, 0.5, 0.7, 0.45],
+                          "settled": [True, False, True, True, True, False]})
+    fig = figures.settling_vs_gain(table, ratio=2.0, y_max=2.0)
+    ax = fig.axes[0]
+    assert ax.get_xscale() == "log"
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == [
+        "PI, no compensation", "PI + predictor (eq. 5), h = 5", "PI + predictor (eq. 5), h = 7"]
+    levels = sorted(line.get_ydata()[0] for line in ax.lines if len(line.get_ydata()) == 2
+                    and line.get_ydata()[0] == line.get_ydata()[1])
+    assert levels == pytest.approx([0.4, 0.8])        # best uncompensated and half of it
+    assert max(np.max(line.get_ydata()) for line in ax.lines) <= 2.0   # inf drawn at the top
+    plt.close(fig)
+    with pytest.raises(ValueError, match="robot_gain_sweep"):
+        figures.settling_vs_gain(table.drop(columns="settled"))
+    with pytest.raises(ValueError, match="ratio"):
+        figures.settling_vs_gain(table, ratio=0.0)

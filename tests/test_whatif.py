@@ -314,3 +314,45 @@ def test_cases_for_gains_expands_loops_by_seeds_and_runs():
     assert list(default.horizon) == [0, PAPER_MODEL.delay - 1]
     with pytest.raises(ValueError, match="one row per loop"):
         wi.cases_for_gains(pd.DataFrame({"kp": [0.1]}))
+
+
+def test_robot_gain_sweep_is_robot_trials_over_the_grid():
+    kp = [0.01, 0.02]
+    table, trials = wi.robot_gain_sweep(kp, seeds=[0, 1], horizons=(3, 7), factors=(4.0, 64.0),
+                                        duration=2.0)
+    # none once (horizon 0), the predictor per horizon; each for every factor and Kp
+    assert len(table) == (1 + 2) * 2 * 2 and len(trials) == 2 * len(table)
+    assert set(table.loc[table.scheme == "none", "horizon"]) == {0}
+    assert set(table.loc[table.scheme == "predictor", "horizon"]) == {3, 7}
+    pairs = zip(table["kp"], table["factor"], strict=True)
+    np.testing.assert_allclose(table["ki"], [wi.simc_integral_gain(k, 2.0, f) for k, f in pairs])
+    # one row recomputed from robot_trials directly
+    row = table[(table.scheme == "predictor") & (table.horizon == 3) & (table.factor == 64.0)
+                & (table.kp == 0.02)].iloc[0]
+    ref, _ = wi.robot_trials(pd.DataFrame([row[["scheme", "kp", "ki", "horizon"]]]), [0, 1],
+                             duration=2.0)
+    assert row["settling_median"] == ref["settling_time"].median()
+    assert row["settling_max"] == ref["settling_time"].max()
+    assert row["overshoot_max"] == ref["overshoot"].max()
+    assert row["settled"] == bool(np.isfinite(ref["settling_time"]).all())
+    with pytest.raises(ValueError, match="kp_grid"):
+        wi.robot_gain_sweep([0.01, -0.01], seeds=[0])
+    with pytest.raises(ValueError, match="kp_grid"):
+        wi.robot_gain_sweep([], seeds=[0])
+    with pytest.raises(ValueError, match="schemes"):
+        wi.robot_gain_sweep([0.01], seeds=[0], schemes=("pid",))
+
+
+def test_best_settling_picks_the_fastest_loop_that_always_settles():
+    table = pd.DataFrame({"scheme": ["none", "none", "predictor", "predictor", "predictor"],
+                          "horizon": [0, 0, 5, 7, 7], "kp": [0.01, 0.02, 0.02, 0.03, 0.04],
+                          "settling_median": [0.9, 0.6, 0.5, 0.3, 0.4],
+                          "settled": [True, False, True, False, True]})
+    best = wi.best_settling(table)
+    assert list(best.index) == ["none", "predictor"]
+    assert best.loc["none", "kp"] == 0.01              # the faster one did not always settle
+    assert best.loc["predictor", "kp"] == 0.04
+    with pytest.raises(ValueError, match="settles on every seed"):
+        wi.best_settling(table.assign(settled=table.scheme == "none"))
+    with pytest.raises(ValueError, match="robot_gain_sweep"):
+        wi.best_settling(table.drop(columns="settled"))

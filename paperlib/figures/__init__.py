@@ -7,7 +7,7 @@ section; everything public is re-exported here.
 """
 
 from .common import save, set_style
-from .control import fig10, response_panels, settling_vs_noise
+from .control import fig10, response_panels, settling_vs_gain, settling_vs_noise
 from .dead_time import critical_gain_curve, fig6, fig7, root_locus
 from .identification import (
     dead_time_zoom,
@@ -61,6 +61,7 @@ __all__ = [
     "sampling_time_plot",
     "save",
     "set_style",
+    "settling_vs_gain",
     "settling_vs_noise",
     "stability_limits_vs_delay",
     "stability_map",

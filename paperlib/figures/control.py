@@ -1,7 +1,9 @@
 """Figures of notebook 06: orientation control with and without dead-time compensation (Fig. 10)."""
 
 import matplotlib.pyplot as plt
+import matplotlib.ticker as mticker
 import numpy as np
+import pandas as pd
 
 #: Marker and colour of each scheme: the paper's triangles (no compensation) and circles
 #: (predictor of eq. 5); squares for the Smith predictor.
@@ -155,5 +157,69 @@ def settling_vs_noise(table, band=0.05):
     ax.set_xlabel("camera heading noise [rad]")
     ax.set_ylabel(f"{band:.0%} settling time on the robot [s]")
     ax.legend(loc="upper left")
+    fig.tight_layout()
+    return fig
+
+
+def settling_vs_gain(table, ratio=2.0, y_max=2.0):
+    """Median 5 % settling time on the robot against ``Kp``, one curve per loop and horizon.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        The ``table`` of :func:`paperlib.whatif.robot_gain_sweep` (columns
+        ``scheme, horizon, factor, kp, settling_median, settled``).
+    ratio : float
+        Draws the best median of the uncompensated loop divided by ``ratio``
+        (the "``ratio`` times as fast" line).
+    y_max : float
+        Top of the axis [s]; slower or unsettled medians are drawn there.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One axes, ``Kp`` on a log scale; filled markers settled on every seed,
+        hollow ones did not.
+    """
+    needed = {"scheme", "horizon", "factor", "kp", "settling_median", "settled"}
+    if not isinstance(table, pd.DataFrame) or not needed <= set(table.columns):
+        raise ValueError(f"table must be the table of robot_gain_sweep (columns {sorted(needed)}).")
+    if not (np.isfinite(ratio) and ratio > 0):
+        raise ValueError(f"ratio must be a positive number, got {ratio!r}.")
+    fig, ax = plt.subplots(figsize=(5.6, 3.4))
+    styles = iter(["-", "--", ":", "-."] * 4)
+    for (scheme, h, factor), part in table.groupby(["scheme", "horizon", "factor"], sort=False):
+        marker, colour = _style(scheme)
+        part = part.sort_values("kp")
+        med = np.minimum(part["settling_median"].to_numpy(float), y_max)
+        label = SCHEME_LABEL[scheme] + (f", h = {h}" if scheme != "none" else "")
+        if table["factor"].nunique() > 1:
+            label += f", factor {factor:g}"
+        line, = ax.plot(part["kp"], med, ls=next(styles) if scheme != "none" else "-",
+                        color=colour, lw=1.0, label=label)
+        ok = part["settled"].to_numpy(bool)
+        for settled, fill in ((ok, colour), (~ok, "none")):
+            if settled.any():
+                ax.plot(part["kp"][settled], med[settled], marker, color=colour, ms=4, ls="none",
+                        mfc=fill)
+    none = table[(table["scheme"] == "none") & table["settled"]]
+    if not none.empty:
+        best = float(none["settling_median"].min())
+        ax.axhline(best, color="0.3", lw=0.8, ls="--")
+        ax.axhline(best / ratio, color="0.3", lw=0.8, ls=":")
+        ax.annotate(f"best without compensation ({best:.2f} s)", (0.02, best),
+                    xycoords=("axes fraction", "data"), va="bottom", fontsize=8)
+        ax.annotate(f"{ratio:g} times as fast ({best / ratio:.2f} s)", (0.02, best / ratio),
+                    xycoords=("axes fraction", "data"), va="bottom", fontsize=8)
+    ax.set_xscale("log")
+    nice = np.outer(10.0 ** np.arange(-4, 1), [1, 1.5, 2, 3, 5]).ravel()
+    lo, hi = table["kp"].min(), table["kp"].max()
+    ax.set_xticks(nice[(nice >= lo / 1.05) & (nice <= hi * 1.05)])
+    ax.xaxis.set_major_formatter(mticker.FuncFormatter(lambda value, _: f"{value:g}"))
+    ax.xaxis.set_minor_formatter(mticker.NullFormatter())
+    ax.set_ylim(0.0, y_max * 1.02)
+    ax.set_xlabel(r"$K_p$ [u per rad]")
+    ax.set_ylabel("median 5 % settling on the robot [s]")
+    ax.legend(loc="lower right", fontsize=8)
     fig.tight_layout()
     return fig
