@@ -379,9 +379,9 @@ class VirtualRobot:
         self._ang_decay = math.exp(-h * self._ang_damping / p.inertia)
         self._rim_per_unit = p.wheel_radius * p.servo_speed_per_unit
         self._width_m = p.field_width_px / p.px_per_m_x
+        self._height_m = p.field_height_px / p.px_per_m_y
         # largest half extent of the rotated square (at 45 degrees), with a margin
         self._max_half_extent = 0.5 * p.size * math.sqrt(2) * (1 + 1e-9)
-        self._height_m = p.field_height_px / p.px_per_m_y
 
     # -- public interface -----------------------------------------------------------------
     def reset(self, initial=None, seed=None):

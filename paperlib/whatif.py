@@ -767,6 +767,9 @@ def robot_gain_sweep(kp_grid, seeds, schemes=("none", "predictor"), horizons=(No
     bad = sorted(set(schemes) - set(ctl.SCHEMES))
     if bad or not len(schemes):
         raise ValueError(f"schemes must be some of {list(ctl.SCHEMES)}, got {list(schemes)}.")
+    if set(schemes) - {"none"} and not len(horizons):
+        raise ValueError("horizons is empty; give at least one horizon (None for Dm - 1) for "
+                         "the compensated schemes.")
     default_h = model.delay - 1
     loops = []
     for scheme in dict.fromkeys(schemes):

@@ -341,6 +341,10 @@ def test_robot_gain_sweep_is_robot_trials_over_the_grid():
         wi.robot_gain_sweep([], seeds=[0])
     with pytest.raises(ValueError, match="schemes"):
         wi.robot_gain_sweep([0.01], seeds=[0], schemes=("pid",))
+    with pytest.raises(ValueError, match="horizons"):
+        wi.robot_gain_sweep([0.01], seeds=[0], horizons=())
+    with pytest.raises(ValueError, match="horizon"):
+        wi.robot_gain_sweep([0.01], seeds=[0], horizons=(9,), duration=0.5)
 
 
 def test_best_settling_picks_the_fastest_loop_that_always_settles():

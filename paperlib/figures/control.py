@@ -195,8 +195,8 @@ def settling_vs_gain(table, ratio=2.0, y_max=2.0):
         label = SCHEME_LABEL[scheme] + (f", h = {h}" if scheme != "none" else "")
         if table["factor"].nunique() > 1:
             label += f", factor {factor:g}"
-        line, = ax.plot(part["kp"], med, ls=next(styles) if scheme != "none" else "-",
-                        color=colour, lw=1.0, label=label)
+        ax.plot(part["kp"], med, ls=next(styles) if scheme != "none" else "-", color=colour,
+                lw=1.0, label=label)
         ok = part["settled"].to_numpy(bool)
         for settled, fill in ((ok, colour), (~ok, "none")):
             if settled.any():
