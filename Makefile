@@ -47,6 +47,7 @@ benchmarks: venv
 	$(BIN)/python -m pip install --quiet --no-deps -r benchmarks/requirements.txt
 	$(BIN)/python benchmarks/bench_identify.py
 	$(BIN)/python benchmarks/bench_whatif.py
+	$(BIN)/python benchmarks/bench_robot.py
 
 clean:
 	rm -rf figures .pytest_cache .ruff_cache .hypothesis
