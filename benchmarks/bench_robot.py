@@ -13,6 +13,7 @@ Run: ``.venv/bin/python benchmarks/bench_robot.py``
 """
 
 import time
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -23,20 +24,10 @@ from paperlib.signals import prbs
 REPEATS = 3
 
 
-class SeriesOnly:
+def series_only(robot):
     """The robot seen only through reset / step / true_pose (no tuple fast path)."""
-
-    def __init__(self, robot):
-        self._robot, self.dt = robot, robot.dt
-
-    def reset(self, initial=None, seed=None):
-        return self._robot.reset(initial, seed)
-
-    def step(self, u1, u2, torque=0.0):
-        return self._robot.step(u1, u2, torque=torque)
-
-    def true_pose(self):
-        return self._robot.true_pose()
+    return SimpleNamespace(dt=robot.dt, reset=robot.reset, step=robot.step,
+                           true_pose=robot.true_pose)
 
 
 def best_of(fn):
@@ -57,7 +48,7 @@ def main():
 
     kw = dict(kp=0.025, ki=2e-5, scheme="predictor", horizon=5, seed=0)
     t_fast = best_of(lambda: control.closed_loop(VirtualRobot(seed=0), **kw))
-    t_slow = best_of(lambda: control.closed_loop(SeriesOnly(VirtualRobot(seed=0)), **kw))
+    t_slow = best_of(lambda: control.closed_loop(series_only(VirtualRobot(seed=0)), **kw))
     print(f"closed_loop on the robot, 15 s, step_values: {t_fast:.3f} s")
     print(f"closed_loop on the robot, 15 s, Series step: {t_slow:.3f} s ({t_slow / t_fast:.1f}x)")
 

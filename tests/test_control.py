@@ -1,6 +1,7 @@
 """PI, predictor, Smith predictor, the closed-loop runner and the step metrics."""
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pandas as pd
@@ -236,20 +237,10 @@ def test_virtual_robot_loop_runs_within_limits():
     assert abs(df["theta_true"].to_numpy()[-20:].mean() - 1.0) < 0.2
 
 
-class _SeriesOnlyRobot:
-    """A robot seen only through reset/step/true_pose (no Series-free fast path)."""
-
-    def __init__(self, robot):
-        self._robot, self.dt = robot, robot.dt
-
-    def reset(self, initial=None, seed=None):
-        return self._robot.reset(initial, seed)
-
-    def step(self, u1, u2, torque=0.0):
-        return self._robot.step(u1, u2, torque=torque)
-
-    def true_pose(self):
-        return self._robot.true_pose()
+def _series_only(robot):
+    """The robot seen only through reset / step / true_pose (no Series-free fast path)."""
+    return SimpleNamespace(dt=robot.dt, reset=robot.reset, step=robot.step,
+                           true_pose=robot.true_pose)
 
 
 def test_runner_fast_path_equals_the_series_interface():
@@ -258,9 +249,9 @@ def test_runner_fast_path_equals_the_series_interface():
     kw = dict(kp=0.02, ki=1e-4, scheme="predictor", horizon=4, duration=3.0, disturbance=2e-3,
               disturbance_time=1.0, seed=3)
     fast = ctl.closed_loop(VirtualRobot(seed=3), **kw)
-    slow = ctl.closed_loop(_SeriesOnlyRobot(VirtualRobot(seed=3)), **kw)
+    slow = ctl.closed_loop(_series_only(VirtualRobot(seed=3)), **kw)
     pd.testing.assert_frame_equal(fast, slow, check_exact=True)
     # a plant without true_pose records NaN for the actual heading
-    bare = _SeriesOnlyRobot(VirtualRobot(seed=3))
+    bare = _series_only(VirtualRobot(seed=3))
     bare.true_pose = None
     assert ctl.closed_loop(bare, **kw)["theta_true"].isna().all()
