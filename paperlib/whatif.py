@@ -781,7 +781,7 @@ def robot_gain_sweep(kp_grid, seeds, schemes=("none", "predictor"), horizons=(No
              "ki": float(simc_integral_gain(kp, gain, f))}
             for (sc, h), f, kp in itertools.product(loops, factors, kp_grid)]
     gains = pd.DataFrame(rows)
-    gains["label"] = [f"{i}" for i in range(len(gains))]
+    gains["label"] = gains.index.astype(str)         # one robot_trials label per loop
     trials, _ = robot_trials(gains, seeds, params=params, setpoint=setpoint, duration=duration,
                              model=model)
     trials["horizon"] = trials["horizon"].fillna(0).astype(int)

@@ -90,3 +90,14 @@ def test_settling_vs_gain_one_curve_per_loop_and_the_target_line():
         figures.settling_vs_gain(table.drop(columns="settled"))
     with pytest.raises(ValueError, match="ratio"):
         figures.settling_vs_gain(table, ratio=0.0)
+
+
+def test_settling_vs_gain_draws_a_wide_sweep():
+    # exercise 5 of notebook 06: 7 horizons x 3 factors, more curves than line styles
+    rows = [{"scheme": "predictor", "horizon": h, "factor": f, "kp": k, "settling_median": 0.5,
+             "settled": True} for h in range(1, 8) for f in (4.0, 16.0, 64.0) for k in (0.01, 0.02)]
+    rows.append({"scheme": "none", "horizon": 0, "factor": 4.0, "kp": 0.01,
+                 "settling_median": 0.6, "settled": True})
+    fig = figures.settling_vs_gain(pd.DataFrame(rows))
+    assert len(fig.axes[0].get_legend().get_texts()) == 22
+    plt.close(fig)

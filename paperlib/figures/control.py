@@ -1,5 +1,7 @@
 """Figures of notebook 06: orientation control with and without dead-time compensation (Fig. 10)."""
 
+import itertools
+
 import matplotlib.pyplot as plt
 import matplotlib.ticker as mticker
 import numpy as np
@@ -187,7 +189,7 @@ def settling_vs_gain(table, ratio=2.0, y_max=2.0):
     if not (np.isfinite(ratio) and ratio > 0):
         raise ValueError(f"ratio must be a positive number, got {ratio!r}.")
     fig, ax = plt.subplots(figsize=(5.6, 3.4))
-    styles = iter(["-", "--", ":", "-."] * 4)
+    styles = itertools.cycle(["-", "--", ":", "-."])   # any number of curves
     for (scheme, h, factor), part in table.groupby(["scheme", "horizon", "factor"], sort=False):
         marker, colour = _style(scheme)
         part = part.sort_values("kp")
