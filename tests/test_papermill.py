@@ -39,8 +39,12 @@ def test_parameterised_run_uses_the_injected_parameter(tmp_path, monkeypatch):
     monkeypatch.setenv("PAPERLIB_FIGURES", str(tmp_path / "figures"))
     monkeypatch.setenv("MPLBACKEND", "Agg")
     out = tmp_path / "07_gain_error.ipynb"
+    # Each cell of notebook 07 takes a few seconds; the limits make a kernel that stops
+    # answering fail this test instead of leaving it waiting (papermill waits forever
+    # by default).
     papermill.execute_notebook(str(NOTEBOOK), str(out), parameters={"gain_error": 0.5},
-                               kernel_name="python3", cwd=str(NOTEBOOKS), progress_bar=False)
+                               kernel_name="python3", cwd=str(NOTEBOOKS), progress_bar=False,
+                               start_timeout=120, execution_timeout=120)
     ran = nbformat.read(out, as_version=4)
     committed = nbformat.read(NOTEBOOK, as_version=4)
 
