@@ -4,8 +4,8 @@ The robot is a physical simulation stepped at 1 ms (27 steps per control
 sample), written in plain Python because its dead times, sticking friction
 and wall impacts have no vectorised form. Two figures: a 60 s PRBS record
 through ``VirtualRobot.run`` (2,222 samples), and the 15 s heading step of
-notebook 06 through ``control.closed_loop`` (556 samples), each the best of
-3; plus the gain sweep of notebook 06 (285 closed loops). The closed loop
+notebook 08 through ``control.closed_loop`` (556 samples), each the best of
+3; plus the gain sweep of notebook 08 (285 closed loops). The closed loop
 steps the robot through ``step_values``; the Series interface (``step``,
 ``true_pose``) is timed beside it, through a wrapper that hides the fast path.
 
@@ -56,7 +56,7 @@ def main():
     table, _ = whatif.robot_gain_sweep(np.geomspace(0.008, 0.064, 19), range(5), horizons=(5, 7),
                                        factors=(64.0,))
     t_sweep = time.perf_counter() - start
-    print(f"robot_gain_sweep of notebook 06, {len(table) * 5} loops:   {t_sweep:.2f} s "
+    print(f"robot_gain_sweep of notebook 08, {len(table) * 5} loops:   {t_sweep:.2f} s "
           f"({t_sweep / (len(table) * 5) * 1e3:.0f} ms per loop)")
 
 

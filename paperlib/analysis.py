@@ -1,9 +1,9 @@
 """Sweeps that answer "what if?" about the dead time and the prediction horizon.
 
 :func:`critical_gain_vs_delay` gives the stability limit of the orientation
-loop of eq. (6) for a range of delays (the curve of notebook 04);
+loop of eq. (6) for a range of delays (the curve of notebook 06);
 :func:`prediction_error_vs_horizon` gives the root-mean-square error of the
-recursive predictor of section 5 for a range of horizons (notebook 05).
+recursive predictor of section 5 for a range of horizons (notebook 07).
 Both return tidy pandas tables; the figures that draw them live in
 :mod:`paperlib.figures`.
 """

@@ -532,7 +532,7 @@ def tune_pi(model, scheme="none", horizon=None, kp_grid=None, ki_grid=None,
     return best, grid
 
 
-# ------------------------------------------------- one tuning rule for every loop (notebook 06)
+# ------------------------------------------------- one tuning rule for every loop (notebook 08)
 #: Integral time of the SIMC PI for an integrating plant, in closed-loop times ``tau_c + theta``.
 SIMC_INTEGRAL_FACTOR = 4.0
 
@@ -956,7 +956,7 @@ def bias_summary(table):
     return out
 
 
-# ------------------------------------------------------------ linear sweeps (notebook 07)
+# ------------------------------------------------------------ linear sweeps (notebook 09)
 def loop_poles(model, cases):
     """Closed-loop poles of the unsaturated linear loop of every case.
 
