@@ -10,33 +10,73 @@ The order of the paper's section 3:
    eq. (4) by least squares and by extended least squares (the paper's
    method: 10 iterations, eq. 5). Both build their regressors with the one
    single-output ARX builder :func:`arx_regressors`.
-4. :func:`fit_metrics`, :func:`validate` and :func:`residual_correlations`
-   judge a model: one-step and free-run fit, residual whiteness and
-   residual-input independence with their 95 % bands.
+4. :func:`fit_iv` (instrumental variables) and :func:`fit_pem` (the
+   prediction-error method, ARMAX or output error) estimate the same
+   structure without the bias that measurement noise gives least squares;
+   :func:`spr_margin` is the convergence condition of ELS.
+5. :func:`fit_metrics`, :func:`validate`, :func:`residual_correlations` and
+   :func:`ljung_box` judge a model: one-step and free-run fit, residual
+   whiteness and residual-input independence with their 95 % bands.
+6. :func:`delay_scan` and :func:`structure_scan` choose the delay and the
+   structure by information criteria and validation error.
+
+One file per estimator family: ``least_squares`` (LS, ELS), ``iv``, ``pem``;
+``regressors``, ``delay``, ``sampling``, ``validation``, ``selection``.
 """
 
 from .common import INPUT_FACTOR, NA
 from .delay import delay_samples, estimate_delay
-from .least_squares import COND_LIMIT, NOISE_TOL, fit_els, fit_ls
+from .iv import fit_iv, iv_instruments
+from .least_squares import COND_LIMIT, NOISE_TOL, fit_els, fit_ls, spr_margin
+from .pem import NOISE_MODELS, fit_pem, reflect_into_unit_circle
 from .regressors import arx_regressors, line_regressors
 from .sampling import SamplingTimeCheck, sampling_time_check
-from .validation import ResidualCorrelations, fit_metrics, residual_correlations, validate
+from .selection import (
+    ESTIMATORS,
+    arx_line_predict,
+    delay_scan,
+    fit_arx_line,
+    information_criteria,
+    structure_scan,
+)
+from .validation import (
+    ResidualCorrelations,
+    fit_metrics,
+    ljung_box,
+    normalised_autocorrelation,
+    residual_correlations,
+    validate,
+)
 
 __all__ = [
     "COND_LIMIT",
+    "ESTIMATORS",
     "INPUT_FACTOR",
     "NA",
+    "NOISE_MODELS",
     "NOISE_TOL",
     "ResidualCorrelations",
     "SamplingTimeCheck",
+    "arx_line_predict",
     "arx_regressors",
     "delay_samples",
+    "delay_scan",
     "estimate_delay",
+    "fit_arx_line",
     "fit_els",
+    "fit_iv",
     "fit_ls",
     "fit_metrics",
+    "fit_pem",
+    "information_criteria",
+    "iv_instruments",
     "line_regressors",
+    "ljung_box",
+    "normalised_autocorrelation",
+    "reflect_into_unit_circle",
     "residual_correlations",
     "sampling_time_check",
+    "spr_margin",
+    "structure_scan",
     "validate",
 ]

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pandas as pd
-from scipy import linalg
+from scipy import linalg, signal
 
 from ..checks import DataError, check_delay, sampling_time, validate_data
 from ..model import COEFFICIENT_NAMES, OUTPUTS, RobotModel
@@ -14,7 +14,7 @@ NOISE_TOL = 1e-10
 #: Largest condition number accepted for the column-scaled regressors.
 COND_LIMIT = 1e6
 
-__all__ = ["COND_LIMIT", "NOISE_TOL", "fit_els", "fit_ls"]
+__all__ = ["COND_LIMIT", "NOISE_TOL", "fit_els", "fit_ls", "spr_margin"]
 
 
 class _LineSolver:
@@ -316,3 +316,43 @@ def _fit(data, delay, iterations, noise_order, method):
     else:
         del info["iterations"], info["noise_dropped"], info["noise_stderr"]
     return RobotModel(**result)
+
+
+def spr_margin(noise, n_grid=4096):
+    """The convergence condition of extended least squares, per line: ``min Re(1/C) - 1/2``.
+
+    Extended least squares is a pseudo-linear regression. Its textbook
+    convergence condition (Ljung, 1977; Ljung and Söderström, *Theory and
+    Practice of Recursive Identification*, 1983) is that ``1/C(e^jw) - 1/2``
+    be strictly positive real: ``Re(1/C(e^jw)) > 1/2`` at every frequency.
+    A negative margin means the condition fails, and the iterations need not
+    settle; a margin near zero means they settle slowly.
+
+    Parameters
+    ----------
+    noise : pandas.DataFrame or RobotModel
+        The moving-average coefficients ``c1..cq`` per line (a model's
+        ``.noise``), or a model that has them.
+    n_grid : int
+        Frequencies on ``[0, pi]`` [rad/sample].
+
+    Returns
+    -------
+    pandas.DataFrame
+        Index: the lines; columns ``margin`` (the minimum of
+        ``Re(1/C) - 1/2``) and ``omega`` [rad/sample], where it is reached.
+    """
+    table = getattr(noise, "noise", noise)
+    if not isinstance(table, pd.DataFrame):
+        raise ValueError("noise must be a DataFrame of c1..cq per line or a model with .noise "
+                         "(fit_els or fit_pem with noise='armax').")
+    n_grid = check_count(n_grid, "n_grid", 8)
+    omega = np.linspace(0.0, np.pi, n_grid)
+    rows = {}
+    for line in table.columns:
+        c = np.r_[1.0, table[line].to_numpy(dtype=float)]
+        _, h = signal.freqz([1.0], c, worN=omega)        # 1 / C(e^jw)
+        values = h.real - 0.5
+        i = int(np.argmin(values))
+        rows[line] = (float(values[i]), float(omega[i]))
+    return pd.DataFrame.from_dict(rows, orient="index", columns=["margin", "omega"])

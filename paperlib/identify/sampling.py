@@ -3,9 +3,9 @@
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
 
 from .common import check_count
+from .validation import normalised_autocorrelation
 
 __all__ = ["SamplingTimeCheck", "sampling_time_check"]
 
@@ -41,14 +41,6 @@ class SamplingTimeCheck:
     def accepts(self, T):
         """True if a sampling time ``T`` [s] lies in ``[T_min, T_max]``."""
         return bool(self.T_min <= T <= self.T_max)
-
-
-def _autocorrelation(x, max_lag):
-    """Biased autocorrelation of a zero-mean signal, normalised to 1 at lag 0 (FFT)."""
-    full = signal.correlate(x, x, mode="full", method="fft")
-    middle = len(x) - 1
-    r = full[middle:middle + max_lag + 1]
-    return r / r[0]
 
 
 def _first_minimum(r):
@@ -96,8 +88,9 @@ def sampling_time_check(y, dt_fast, max_lag=None):
     if np.sqrt(np.mean(linear ** 2)) <= 1e-12 * scale:
         raise ValueError("y is constant: its autocorrelation is undefined; record an output "
                          "that moves (e.g. the response to a PRBS).")
-    r_lin = _autocorrelation(linear, max_lag)
-    r_sq = _autocorrelation(squared, max_lag) if np.any(squared) else np.full(max_lag + 1, np.nan)
+    r_lin = normalised_autocorrelation(linear, max_lag)
+    r_sq = (normalised_autocorrelation(squared, max_lag) if np.any(squared)
+            else np.full(max_lag + 1, np.nan))
     k_lin, k_sq = _first_minimum(r_lin), _first_minimum(r_sq)
     if k_lin is None and k_sq is None:
         raise ValueError(f"neither autocorrelation has a minimum within {max_lag} lags; "

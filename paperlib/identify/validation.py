@@ -4,13 +4,14 @@ from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
-from scipy import signal
+from scipy import signal, stats
 
 from ..checks import validate_data
 from ..model import OUTPUTS, RobotModel
 from .common import check_count
 
-__all__ = ["ResidualCorrelations", "fit_metrics", "residual_correlations", "validate"]
+__all__ = ["ResidualCorrelations", "fit_metrics", "ljung_box", "normalised_autocorrelation",
+           "residual_correlations", "validate"]
 
 
 def _as_frame(values, name):
@@ -187,3 +188,67 @@ def residual_correlations(residuals, u, max_lag=20):
     cross_df = pd.DataFrame(cross, index=pd.Index(lags, name="lag"))
     cross_df.columns = pd.MultiIndex.from_tuples(cross_df.columns, names=["residual", "input"])
     return ResidualCorrelations(auto_df, cross_df, 1.96 / np.sqrt(n), n)
+
+
+def ljung_box(residuals, lags=20, fitted=0):
+    """The Ljung-Box portmanteau test of whiteness, per residual column.
+
+    ``Q = N (N + 2) sum_{k=1}^{h} r_k^2 / (N - k)`` with ``r_k`` the
+    normalised autocorrelation at lag ``k`` and ``h = lags``; under the
+    hypothesis of white residuals ``Q`` follows a chi-squared distribution
+    with ``h - fitted`` degrees of freedom (:data:`scipy.stats.chi2`).
+    Rows with NaN (the first rows of a fit) are dropped per column.
+
+    Parameters
+    ----------
+    residuals : pandas.DataFrame or array_like, shape (N,) or (N, c)
+        E.g. ``model.residuals`` (columns ``x, y, theta``).
+    lags : int
+        Number of lags ``h`` summed, >= 1.
+    fitted : int
+        Noise-model parameters estimated from the same residuals (``q`` of
+        an ARMA noise model), subtracted from the degrees of freedom.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Index: the residual columns; columns ``statistic``, ``dof``,
+        ``p_value`` (small: not white; 0.05 is the usual threshold) and ``n``.
+    """
+    e = _as_frame(residuals, "residuals")
+    lags = check_count(lags, "lags", 1)
+    fitted = check_count(fitted, "fitted", 0)
+    if fitted >= lags:
+        raise ValueError(f"fitted ({fitted}) must be smaller than lags ({lags}).")
+    rows = {}
+    for name in e.columns:
+        x = e[name].to_numpy(dtype=float)
+        x = x[np.isfinite(x)]
+        n = len(x)
+        if n <= lags + 1:
+            raise ValueError(f"residual {name!r} has {n} usable rows, not more than "
+                             f"lags + 1 = {lags + 1}; use fewer lags or more data.")
+        r = normalised_autocorrelation(x - x.mean(), lags)
+        k = np.arange(1, lags + 1)
+        q = float(n * (n + 2) * np.sum(r[1:] ** 2 / (n - k)))
+        dof = lags - fitted
+        rows[name] = (q, dof, float(stats.chi2.sf(q, dof)), n)
+    table = pd.DataFrame.from_dict(rows, orient="index",
+                                   columns=["statistic", "dof", "p_value", "n"])
+    return table.astype({"dof": int, "n": int})
+
+
+def normalised_autocorrelation(x, max_lag):
+    """Biased autocorrelation of a zero-mean signal at lags 0..max_lag, 1 at lag 0 (FFT).
+
+    Raises ValueError for a constant (all-zero) signal, whose autocorrelation
+    is undefined.
+    """
+    x = np.asarray(x, dtype=float)
+    full = signal.correlate(x, x, mode="full", method="fft")
+    middle = len(x) - 1
+    r = full[middle:middle + max_lag + 1]
+    if r[0] <= 0:
+        raise ValueError("the signal is constant (zero after removing the mean); its "
+                         "autocorrelation is undefined.")
+    return r / r[0]

@@ -1,0 +1,261 @@
+"""The prediction-error method for the eq. (4) lines: ARMAX (one-step error) and output error.
+
+Each line of eq. (4) is ``A(q) y_k = B(q) u_{k-d} f_k + v_k`` with
+``A = 1 - a1 q^-1 - a2 q^-2``, ``B u f = (b1 u1 + b2 u2) f``
+(``f = cos(theta_{k-1})``, ``sin(theta_{k-1})`` or 1). The two noise models:
+
+``noise="armax"``
+    ``v_k = C(q) e_k``, ``C = 1 + c1 q^-1 + ... + cq q^-q``, ``e`` white.
+    The one-step prediction error is ``eps = (A y - B u f) / C`` and the
+    estimate minimises ``sum eps_k^2`` over ``a, b, c``. Measurement noise on
+    an integrating output (the camera's) gives ``v = A n``: an ARMAX with
+    ``C = A``, which this structure holds exactly when ``q = 2``.
+``noise="oe"``
+    Output error: ``y = (B/A) u f + e``. The estimate minimises the
+    simulation error ``y - yhat`` with ``A yhat = B u f``; the ``theta`` inside
+    ``f`` is the *measured* one (the x and y lines are simulated on the
+    recorded heading), and the recursion starts from the measured first
+    outputs.
+
+Both are nonlinear least-squares problems, solved by
+:func:`scipy.optimize.least_squares` (Levenberg-Marquardt) with the exact
+Jacobian of filtered regressors (``d eps / d theta = -phi / C`` and
+``d eps / d c_j = -q^-j eps / C`` for ARMAX, ``d yhat / d a_i = q^-i yhat / A``
+and ``d yhat / d b_j = u_j f / A`` for OE; the filters are
+:func:`scipy.signal.lfilter`), started from extended least squares. Only the
+Jacobian and the root reflection that keeps ``C`` stable are written here:
+no library fits this structure (two lines are nonlinear in theta), though
+each solve is textbook (Ljung, *System Identification*, 2nd ed., ch. 7 and 10).
+"""
+
+import numpy as np
+import pandas as pd
+from scipy import optimize, signal
+
+from ..model import COEFFICIENT_NAMES, OUTPUTS, RobotModel
+from .common import NA, check_count
+from .least_squares import _prepare, fit_els
+from .regressors import _line_regressors
+
+__all__ = ["NOISE_MODELS", "fit_pem", "reflect_into_unit_circle"]
+
+#: Noise models accepted by :func:`fit_pem`.
+NOISE_MODELS = ("armax", "oe")
+
+# The position lines are solved in the basis (y[k-1], y[k-1] - y[k-2]) with the target
+# y[k] - y[k-1] (as least squares does): gamma = TO_GAMMA beta + OFFSET, beta = (a1, a2, b1, b2).
+_FROM_GAMMA = np.array([[1.0, 1.0, 0, 0], [0, -1.0, 0, 0], [0, 0, 1.0, 0], [0, 0, 0, 1.0]])
+
+
+def reflect_into_unit_circle(poly):
+    """The monic polynomial with each root outside the unit circle replaced by ``1/conj(root)``.
+
+    ``C(q)`` and its reflection give the same noise spectrum up to a gain,
+    so the reflected one is the stable (invertible) spectral factor.
+
+    Parameters
+    ----------
+    poly : array_like
+        ``[1, c1, ..., cq]`` (coefficients of ``z^q + c1 z^(q-1) + ... + cq``).
+
+    Returns
+    -------
+    numpy.ndarray
+        The same length, leading 1, every root with modulus <= 1.
+    """
+    poly = np.asarray(poly, dtype=float)
+    if len(poly) == 1:
+        return poly
+    roots = np.roots(poly)
+    outside = np.abs(roots) > 1.0
+    if not outside.any():
+        return poly
+    roots[outside] = 1.0 / np.conj(roots[outside])
+    return np.real(np.poly(roots))
+
+
+def _lagged(values, j):
+    """``values`` delayed by ``j`` samples, zero before the start."""
+    out = np.zeros_like(values)
+    out[j:] = values[:-j]
+    return out
+
+
+class _ArmaxLine:
+    """One line as an ARMAX problem in the well-conditioned basis of least squares."""
+
+    def __init__(self, phi, target, q):
+        self.q = q
+        self.basis = phi.copy()
+        self.basis[:, 1] = phi[:, 0] - phi[:, 1]           # velocity
+        self.target = target - phi[:, 0]                     # y[k] - y[k-1]
+        self.p = phi.shape[1]
+
+    def start(self, beta, c):
+        a1, a2, b1, b2 = beta
+        return np.r_[a1 + a2 - 1.0, -a2, b1, b2, c]
+
+    def beta(self, x):
+        g = x[:self.p].copy()
+        return _FROM_GAMMA @ g + np.r_[1.0, 0, 0, 0]
+
+    def _c(self, x):
+        return reflect_into_unit_circle(np.r_[1.0, x[self.p:]])
+
+    def residual(self, x):
+        w = self.target - self.basis @ x[:self.p]
+        return signal.lfilter([1.0], self._c(x), w)
+
+    def jacobian(self, x):
+        c = self._c(x)
+        eps = signal.lfilter([1.0], c, self.target - self.basis @ x[:self.p])
+        jac = np.empty((len(eps), self.p + self.q))
+        jac[:, :self.p] = -signal.lfilter([1.0], c, self.basis, axis=0)
+        for j in range(1, self.q + 1):
+            jac[:, self.p + j - 1] = -signal.lfilter([1.0], c, _lagged(eps, j))
+        return jac
+
+    def covariance_map(self):
+        """d(beta, c)/d(x): the linear map from the solved parameters to the reported ones."""
+        t = np.eye(self.p + self.q)
+        t[:self.p, :self.p] = _FROM_GAMMA
+        return t
+
+
+class _OutputErrorLine:
+    """One line as an output-error problem, simulated from the measured first outputs."""
+
+    def __init__(self, phi, target, q):
+        self.q = 0
+        self.p = phi.shape[1]
+        self.forcing = phi[:, NA:]                 # u_j[k-d] f[k]
+        self.target = target
+        self.initial = phi[0, :NA]                 # y[first-1], y[first-2]
+
+    def start(self, beta, c):
+        return np.asarray(beta, dtype=float)
+
+    def beta(self, x):
+        return np.asarray(x, dtype=float)
+
+    def _simulate(self, x):
+        a = np.r_[1.0, -x[:NA]]
+        drive = self.forcing @ x[NA:self.p]
+        zi = signal.lfiltic([1.0], a, y=self.initial)
+        yhat, _ = signal.lfilter([1.0], a, drive, zi=zi)
+        return yhat, a
+
+    def residual(self, x):
+        return self.target - self._simulate(x)[0]
+
+    def jacobian(self, x):
+        yhat, a = self._simulate(x)
+        n = len(yhat)
+        jac = np.empty((n, self.p))
+        for i in range(1, NA + 1):
+            lagged = np.empty(n)
+            lagged[:i] = self.initial[:i][::-1]     # yhat before the first row is measured
+            lagged[i:] = yhat[:-i]
+            jac[:, i - 1] = -signal.lfilter([1.0], a, lagged)
+        jac[:, NA:] = -signal.lfilter([1.0], a, self.forcing, axis=0)
+        return jac
+
+    def covariance_map(self):
+        return np.eye(self.p)
+
+
+def fit_pem(data, delay=8, noise="armax", noise_order=2, max_nfev=100):
+    """Prediction-error estimate of the eq. (4) model, each line on its own.
+
+    Parameters
+    ----------
+    data : pandas.DataFrame
+        The data schema ``t, u1, u2, x, y, theta``, uniformly sampled; the
+        inputs must excite the model (e.g. two independent PRBS).
+    delay : int
+        Input delay ``d`` [samples] (the paper: 8).
+    noise : {"armax", "oe"}
+        Noise model (see the module docstring): ``"armax"`` minimises the
+        one-step prediction error with a moving-average noise model ``C(q)``
+        of order ``noise_order``; ``"oe"`` minimises the simulation error.
+    noise_order : int
+        Order ``q`` of ``C(q)``, >= 1 (``"armax"`` only).
+    max_nfev : int
+        Most evaluations of the prediction errors per line.
+
+    Returns
+    -------
+    RobotModel
+        ``method="pem-armax"`` or ``"pem-oe"``. ``.coefficients``: a1, a2, b1,
+        b2 per line; ``.noise`` (ARMAX): ``c1..cq`` per line, every root of
+        ``C`` inside the unit circle; ``.stderr``: from the Jacobian at the
+        optimum, ``sqrt(diag(s^2 (J^T J)^-1))`` with ``s^2`` the error variance;
+        ``.residuals``: the prediction errors (one-step for ARMAX, simulation
+        for OE), NaN for the first ``max(2, d)`` rows; ``.info``: per line
+        ``converged``, ``nfev``, ``message``, ``sigma``, the roots of ``C``
+        (``noise_roots``), the noise-coefficient standard errors, and
+        ``start`` (the ELS estimate it started from).
+
+    Raises
+    ------
+    ValueError
+        Bad data, a delay not smaller than the data, too few samples, an
+        unknown noise model, or regressors that the inputs do not excite.
+    """
+    if noise not in NOISE_MODELS:
+        raise ValueError(f"noise must be one of {list(NOISE_MODELS)}, got {noise!r}.")
+    noise_order = check_count(noise_order, "noise_order", 1)
+    max_nfev = check_count(max_nfev, "max_nfev", 1)
+    q = noise_order if noise == "armax" else 0
+    clean, delay, dt = _prepare(data, delay, NA + 2 + q)
+    start = fit_els(clean, delay=delay, iterations=10, noise_order=noise_order)
+    problem = _ArmaxLine if noise == "armax" else _OutputErrorLine
+    coefficients, stderr, noise_coef = {}, {}, {}
+    residuals = pd.DataFrame(np.nan, index=data.index, columns=list(OUTPUTS))
+    info = {"noise_model": noise, "start": "els", "converged": {}, "nfev": {}, "message": {},
+            "sigma": {}, "noise_roots": {}, "noise_stderr": {}}
+    for line in OUTPUTS:
+        phi, target, rows = _line_regressors(clean, line, delay)
+        prob = problem(phi, target, q)
+        c0 = reflect_into_unit_circle(np.r_[1.0, start.noise[line].to_numpy()])[1:]
+        x0 = prob.start(start.coefficients[line].to_numpy(), c0)
+        sol = optimize.least_squares(prob.residual, x0, jac=prob.jacobian, method="lm",
+                                     x_scale="jac", max_nfev=max_nfev,
+                                     xtol=1e-12, ftol=1e-12, gtol=1e-12)
+        x = sol.x
+        if q:
+            c = reflect_into_unit_circle(np.r_[1.0, x[prob.p:]])
+            x = np.r_[x[:prob.p], c[1:]]
+        eps = prob.residual(x)
+        jac = prob.jacobian(x)
+        dof = len(eps) - len(x)
+        sigma2 = float(eps @ eps) / dof
+        cov = sigma2 * np.linalg.pinv(jac.T @ jac)
+        tmap = prob.covariance_map()
+        se = np.sqrt(np.clip(np.diag(tmap @ cov @ tmap.T), 0.0, None))
+        coefficients[line] = prob.beta(x)
+        stderr[line] = se[:prob.p]
+        values = np.full(len(clean), np.nan)
+        values[rows] = eps
+        residuals[line] = values
+        info["converged"][line] = bool(sol.status > 0)
+        info["nfev"][line] = int(sol.nfev)
+        info["message"][line] = sol.message
+        info["sigma"][line] = float(np.sqrt(sigma2))
+        if q:
+            noise_coef[line] = x[prob.p:]
+            info["noise_roots"][line] = np.roots(np.r_[1.0, x[prob.p:]])
+            info["noise_stderr"][line] = se[prob.p:]
+    info["n_used"] = len(rows)
+    info["rows"] = (int(rows[0]), int(rows[-1]))
+    index = list(COEFFICIENT_NAMES)
+    result = dict(coefficients=pd.DataFrame(coefficients, index=index), delay=delay, dt=dt,
+                  stderr=pd.DataFrame(stderr, index=index), residuals=residuals,
+                  method=f"pem-{noise}", info=info)
+    if q:
+        names = [f"c{j + 1}" for j in range(q)]
+        result["noise"] = pd.DataFrame(noise_coef, index=names)
+        info["noise_stderr"] = pd.DataFrame(info["noise_stderr"], index=names)
+    else:
+        del info["noise_roots"], info["noise_stderr"]
+    return RobotModel(**result)
