@@ -18,8 +18,9 @@ __version__ = "0.1.0"
 __all__ = ["PAPER_MODEL", "RobotModel", "paper", "setup", "versions"]
 
 #: Submodules reachable as attributes after ``import paperlib as pl`` (imported on first use).
-SUBMODULES = ("analysis", "checks", "control", "datasets", "experiments", "figures", "identify",
-              "model", "paths", "robot", "rootlocus", "signals", "summary", "whatif")
+SUBMODULES = ("analysis", "checks", "control", "datasets", "estimator_studies", "experiments",
+              "figures", "identify", "model", "paths", "robot", "rootlocus", "signals", "summary",
+              "whatif")
 
 
 def __getattr__(name):
