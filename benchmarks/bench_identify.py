@@ -1,4 +1,4 @@
-"""Speed and accuracy of paperlib.identify.fit_els against numpy lstsq and SysIdentPy.
+"""Speed and accuracy of paperlib.identify.fit_els and fit_pem against numpy, SysIdentPy and SIPPY.
 
 For N = 1e4, 1e5, 1e6 samples of eq. (5) driven by two PRBS (hold 2,
 amplitude 10) with a little measurement noise (0.3 px, 0.01 rad, seeded),
@@ -15,15 +15,29 @@ it prints:
   the two sets of theta coefficients;
 * the recovery error of ``fit_els`` on noiseless data of the same size.
 
-Run: ``.venv/bin/python benchmarks/bench_identify.py``. SysIdentPy is
-optional (``benchmarks/requirements.txt``); without it that column is skipped.
+Then, for the prediction-error method:
+
+* the time of ``fit_pem`` (ARMAX, noise order 2, three lines) on the shipped
+  3,600-sample PRBS record and on 10^5 samples of eq. (5) seen through the
+  camera (0.35 px noise then whole pixels, 0.02 rad);
+* on the theta line of three such records (3,600 samples, seeds 0-2), SIPPY's
+  ARMAX (``sippy_unipi.system_identification``, orders na = 2, nb = 1 per
+  input, nc = 2, delay 8) in its iterative mode (``ILLS``) and its
+  optimisation mode (``OPT``, CasADi/IPOPT), beside ``fit_pem``: time and the
+  error of theta a1 against eq. (5); the speed-up is per line (``fit_pem``
+  fits all three lines, SIPPY the theta line alone).
+
+Run: ``.venv/bin/python benchmarks/bench_identify.py``. SysIdentPy and SIPPY
+are optional (``benchmarks/requirements.txt``); without them their columns
+are skipped.
 """
 
 import time
 
 import numpy as np
 
-from paperlib.identify import fit_els, line_regressors
+from paperlib.datasets import load
+from paperlib.identify import fit_els, fit_pem, line_regressors
 from paperlib.model import PAPER_MODEL
 from paperlib.signals import prbs
 
@@ -128,5 +142,81 @@ def main():
           "noiseless err: max |coefficient - eq. (5)| of fit_els on noiseless data.")
 
 
+def camera_data(n, seed):
+    """Eq. (5) through the camera: 0.35 px noise then whole pixels on x, y; 0.02 rad on theta."""
+    u1 = prbs(n, 10.0, hold=3, seed=2 * seed + 1)
+    u2 = prbs(n, 10.0, hold=3, seed=2 * seed + 2)
+    data = PAPER_MODEL.simulate(u1, u2, initial={"x": 240.0, "y": 180.0, "theta": 0.0})
+    rng = np.random.default_rng(100 + seed)
+    data["x"] = np.round(data["x"] + 0.35 * rng.standard_normal(n))
+    data["y"] = np.round(data["y"] + 0.35 * rng.standard_normal(n))
+    data["theta"] += 0.02 * rng.standard_normal(n)
+    return data
+
+
+def sippy_armax():
+    """SIPPY's ARMAX on the theta line, ``run(data, mode) -> a1``, or None if not installed."""
+    try:
+        from sippy_unipi import system_identification
+    except ImportError:
+        return None
+
+    def run(data, mode):
+        u = data[["u1", "u2"]].to_numpy().T
+        # SIPPY's B = b z^-(1 + delay): its delay 7 is our d = 8; its A = 1 + a1 z^-1 + a2 z^-2
+        model = system_identification(data["theta"].to_numpy(), u, "ARMAX",
+                                      ARMAX_orders=[[2], [[1, 1]], [2], [[7, 7]]],
+                                      ARMAX_mod=mode, tsample=PAPER_MODEL.dt,
+                                      max_iterations=200)
+        return -model.DENOMINATOR[0][0][1]
+
+    return run
+
+
+def main_pem():
+    import contextlib
+    import io
+    import warnings
+
+    shipped = load("prbs_identification")
+    t_ship, _ = best_time(lambda: fit_pem(shipped), 5)
+    big = camera_data(100_000, 0)
+    t_big, _ = best_time(lambda: fit_pem(big), 2)
+    print()
+    print("fit_pem (ARMAX, noise order 2, three lines), best of a few runs:")
+    print(f"  shipped PRBS record, {len(shipped)} samples: {t_ship:.3f} s (target < 0.5 s)")
+    print(f"  eq. (5) through the camera, {len(big)} samples: {t_big:.3f} s (target < 5 s)")
+    sippy = sippy_armax()
+    if sippy is None:
+        print("sippy-unipi not installed: the SIPPY comparison is skipped "
+              "(.venv/bin/pip install --no-deps -r benchmarks/requirements.txt).")
+        return
+    true_a1 = PAPER_MODEL.coefficients.loc["a1", "theta"]
+    header = (f"{'seed':>4} | {'fit_pem 3 lines':>15} | {'|a1 err|':>9} | {'SIPPY ILLS':>10} | "
+              f"{'|a1 err|':>9} | {'SIPPY OPT':>9} | {'|a1 err|':>9}")
+    print("theta line of eq. (5) through the camera, 3600 samples: time [s] and |theta a1 - 1.564|")
+    print(header)
+    print("-" * len(header))
+    ratios = []
+    for seed in range(3):
+        data = camera_data(3600, seed)
+        t_pem, model = best_time(lambda d=data: fit_pem(d), 3)
+        row = [t_pem, abs(model.coefficients.loc["a1", "theta"] - true_a1)]
+        for mode in ("ILLS", "OPT"):
+            with warnings.catch_warnings(), contextlib.redirect_stdout(io.StringIO()):
+                warnings.simplefilter("ignore")
+                t_sip, a1 = best_time(lambda d=data, m=mode: sippy(d, m), 1)
+            row += [t_sip, abs(a1 - true_a1)]
+        per_line = row[0] / 3
+        ratios.append((row[2] / per_line, row[4] / per_line))
+        print(f"{seed:4d} | {row[0]:15.3f} | {row[1]:9.2e} | {row[2]:10.3f} | {row[3]:9.2e} | "
+              f"{row[4]:9.3f} | {row[5]:9.2e}")
+    ratios = np.array(ratios)
+    print(f"speed-up per line (SIPPY theta time / (fit_pem time / 3)): ILLS "
+          f"{ratios[:, 0].min():.0f}-{ratios[:, 0].max():.0f}x, OPT "
+          f"{ratios[:, 1].min():.0f}-{ratios[:, 1].max():.0f}x (target >= 10x)")
+
+
 if __name__ == "__main__":
     main()
+    main_pem()
