@@ -4,7 +4,7 @@ The robot is a physical simulation stepped at 1 ms (27 steps per control
 sample), written in plain Python because its dead times, sticking friction
 and wall impacts have no vectorised form. Two figures: a 60 s PRBS record
 through ``VirtualRobot.run`` (2,222 samples), and the 15 s heading step of
-notebook 08 through ``control.closed_loop`` (556 samples), each the best of
+notebook 08 through ``loops.closed_loop`` (556 samples), each the best of
 3; plus the gain sweep of notebook 08 (285 closed loops). The closed loop
 steps the robot through ``step_values``; the Series interface (``step``,
 ``true_pose``) is timed beside it, through a wrapper that hides the fast path.
@@ -17,7 +17,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from paperlib import control, whatif
+from paperlib import experiments, loops
 from paperlib.robot import VirtualRobot
 from paperlib.signals import prbs
 
@@ -47,14 +47,14 @@ def main():
           f"({t_run / n * 1e6:.0f} us per sample)")
 
     kw = dict(kp=0.025, ki=2e-5, scheme="predictor", horizon=5, seed=0)
-    t_fast = best_of(lambda: control.closed_loop(VirtualRobot(seed=0), **kw))
-    t_slow = best_of(lambda: control.closed_loop(series_only(VirtualRobot(seed=0)), **kw))
+    t_fast = best_of(lambda: loops.closed_loop(VirtualRobot(seed=0), **kw))
+    t_slow = best_of(lambda: loops.closed_loop(series_only(VirtualRobot(seed=0)), **kw))
     print(f"closed_loop on the robot, 15 s, step_values: {t_fast:.3f} s")
     print(f"closed_loop on the robot, 15 s, Series step: {t_slow:.3f} s ({t_slow / t_fast:.1f}x)")
 
     start = time.perf_counter()
-    table, _ = whatif.robot_gain_sweep(np.geomspace(0.008, 0.064, 19), range(5), horizons=(5, 7),
-                                       factors=(64.0,))
+    table, _ = experiments.robot_gain_sweep(np.geomspace(0.008, 0.064, 19), range(5),
+                                            horizons=(5, 7), factors=(64.0,))
     t_sweep = time.perf_counter() - start
     print(f"robot_gain_sweep of notebook 08, {len(table) * 5} loops:   {t_sweep:.2f} s "
           f"({t_sweep / (len(table) * 5) * 1e3:.0f} ms per loop)")

@@ -1,7 +1,7 @@
 """Time the batched closed-loop simulator against python-control in a Python loop.
 
 10,000 random cases with the model-based predictor, 15 s each (556 samples),
-through :func:`paperlib.whatif.simulate_cases` (best of 3); and a subset of
+through :func:`paperlib.loops.simulate_cases` (best of 3); and a subset of
 plain-PI cases through python-control: the closed loop built with
 ``control.feedback`` of the PI and the delayed theta channel, run with
 ``control.forced_response``, one case at a time, scaled to 10,000.
@@ -14,7 +14,8 @@ import time
 import control
 import numpy as np
 
-from paperlib import paper, whatif
+from paperlib import cases as case_tables
+from paperlib import loops, paper
 from paperlib.model import PAPER_MODEL
 
 N_CASES = 10_000
@@ -39,16 +40,16 @@ def python_control_loop(cases, model, duration):
 
 def main():
     duration = paper.STEP_DURATION_S
-    cases = whatif.random_cases(N_CASES, seed=0, schemes=("predictor",))
+    cases = case_tables.random_cases(N_CASES, seed=0, schemes=("predictor",))
     n_steps = int(round(duration / PAPER_MODEL.dt))
     times = []
     for _ in range(REPEATS):
         start = time.perf_counter()
-        result = whatif.simulate_cases(PAPER_MODEL, cases, duration=duration)
+        result = loops.simulate_cases(PAPER_MODEL, cases, duration=duration).metrics
         times.append(time.perf_counter() - start)
     batch = min(times)
 
-    subset = whatif.random_cases(N_SUBSET, seed=1, schemes=("none",), noise_std=0.0,
+    subset = case_tables.random_cases(N_SUBSET, seed=1, schemes=("none",), noise_std=0.0,
                                  gain_error=0.0, pole_error=0.0, kp_range=(0.005, 0.03),
                                  ki_range=(0.0, 0.0005))
     start = time.perf_counter()
@@ -56,9 +57,9 @@ def main():
     per_case_pc = (time.perf_counter() - start) / N_SUBSET
 
     # sanity: the same plain loops through the batch agree with python-control (unsaturated)
-    _, traj = whatif.simulate_cases(PAPER_MODEL, subset.assign(kp=subset.kp * 1e-3,
+    _, traj = loops.simulate_cases(PAPER_MODEL, subset.assign(kp=subset.kp * 1e-3,
                                                                 ki=subset.ki * 1e-3),
-                                    duration=duration, trajectories=True)
+                                    duration=duration, record=True)
     check = python_control_loop(subset.assign(kp=subset.kp * 1e-3, ki=subset.ki * 1e-3),
                                 PAPER_MODEL, duration)
     agreement = np.abs(traj["theta_true"].T - check).max()
@@ -66,7 +67,7 @@ def main():
     per_case_batch = batch / N_CASES
     print(f"cases: {N_CASES} x {duration:g} s ({n_steps} samples), scheme=predictor, "
           f"with noise and model errors; stable {result['stable'].mean():.0%}")
-    print(f"paperlib.whatif.simulate_cases: {batch:.3f} s total (best of {REPEATS}), "
+    print(f"paperlib.loops.simulate_cases: {batch:.3f} s total (best of {REPEATS}), "
           f"{per_case_batch * 1e6:.1f} us per case")
     print(f"python-control feedback + forced_response loop ({N_SUBSET} plain-PI cases): "
           f"{per_case_pc * 1e3:.2f} ms per case, {per_case_pc * N_CASES:.1f} s scaled to "

@@ -2,11 +2,13 @@
 observed robotic agents based on autoregressive model prediction*.
 
 Modules: ``paper`` (the paper's numbers), ``model`` (eq. 4 and eq. 5),
-``robot`` (the simulated robot), ``signals`` (PRBS, steps), ``identify``
-(delay, sampling time, LS/ELS, validation), ``rootlocus``, ``control``
-(PI, predictor, Smith predictor), ``whatif`` (batched sweeps), ``datasets``,
-``analysis`` (critical gain against delay, prediction error against horizon),
-``experiments`` (scripted experiments on the simulated robot), ``figures`` and ``summary``.
+``robot`` (the simulated robot), ``signals`` (PRBS, steps, counter-based noise),
+``identify`` (delay, sampling time, LS/ELS, validation), ``rootlocus``,
+``controller`` (PI, predictor, Smith predictor), ``cases`` (tables of closed
+loops), ``loops`` (the theta plant, closed loops on a model or the robot),
+``metrics``, ``stability`` (loop poles, critical gains), ``tuning``,
+``experiments`` (studies on the simulated robot, by paper section),
+``whatif`` (sweeps beyond the paper), ``datasets``, ``figures`` and ``summary``.
 """
 
 import numpy as np
@@ -18,8 +20,9 @@ __version__ = "0.1.0"
 __all__ = ["PAPER_MODEL", "RobotModel", "paper", "setup", "versions"]
 
 #: Submodules reachable as attributes after ``import paperlib as pl`` (imported on first use).
-SUBMODULES = ("analysis", "checks", "control", "datasets", "experiments", "figures", "identify",
-              "model", "paths", "robot", "rootlocus", "signals", "summary", "whatif")
+SUBMODULES = ("cases", "checks", "controller", "datasets", "experiments", "figures", "identify",
+              "loops", "metrics", "model", "paths", "robot", "rootlocus", "signals", "stability",
+              "summary", "tuning", "whatif")
 
 
 def __getattr__(name):

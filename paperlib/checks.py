@@ -8,6 +8,9 @@ A dataset is a :class:`pandas.DataFrame` with exactly the columns
 import numpy as np
 import pandas as pd
 
+__all__ = ["COLUMNS", "UNIFORM_RTOL", "DataError", "check_delay", "check_positive", "check_seeds",
+           "check_whole_numbers", "sampling_time", "validate_data"]
+
 #: The columns of every dataset, in order.
 COLUMNS = ("t", "u1", "u2", "x", "y", "theta")
 #: Relative tolerance on the spacing of ``t`` before it counts as non-uniform.
@@ -89,3 +92,31 @@ def check_delay(delay, n_samples):
         raise ValueError(f"delay of {delay} samples is not smaller than the data "
                          f"({n_samples} samples); use a shorter delay or more data.")
     return int(delay)
+
+
+def check_seeds(seeds):
+    """``seeds`` as a non-empty list of ints, or a ValueError."""
+    seeds = [int(s) for s in seeds]
+    if not seeds:
+        raise ValueError("seeds is empty; give at least one integer seed, e.g. range(3).")
+    return seeds
+
+
+def check_positive(value, name, unit):
+    """``value`` as a positive finite float, or a ValueError naming ``name`` and its ``unit``."""
+    if not (np.isfinite(value) and value > 0):
+        raise ValueError(f"{name} must be a positive number of {unit}, got {value!r}.")
+    return float(value)
+
+
+def check_whole_numbers(values, name, minimum):
+    """``values`` as a 1-D int array of whole numbers >= ``minimum``, or a ValueError."""
+    array = np.atleast_1d(np.asarray(values, dtype=float))
+    if array.ndim != 1 or array.size == 0:
+        raise ValueError(f"{name} must be a non-empty 1-D sequence of whole numbers, "
+                         f"e.g. range({minimum}, 16).")
+    if not np.isfinite(array).all() or (array != np.round(array)).any() or (array < minimum).any():
+        raise ValueError(f"{name} must hold whole numbers >= {minimum}, got {array.tolist()}; "
+                         f"give samples as integers, e.g. range({minimum}, 16).")
+    return array.astype(int)
+

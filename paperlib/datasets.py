@@ -41,6 +41,11 @@ from .checks import COLUMNS, DataError, validate_data
 from .robot import DEFAULT_PARAMS, RobotParams, VirtualRobot
 from .signals import prbs, step
 
+__all__ = ["DESCRIPTIONS", "FORMATS", "GENERATORS", "NAMES", "UNITS", "WAYPOINTS",
+           "DatasetNotFoundError", "check", "generate", "load", "main", "metadata",
+           "prbs_identification", "read", "step_response", "to_csv_bytes", "validation_trajectory",
+           "write"]
+
 #: Names of the shipped datasets, in the order they are generated.
 NAMES = ("step_response", "prbs_identification", "validation_trajectory")
 #: Units of the columns.

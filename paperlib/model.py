@@ -22,6 +22,8 @@ from scipy import signal
 from . import paper
 from .checks import COLUMNS, check_delay, sampling_time, validate_data
 
+__all__ = ["COEFFICIENT_NAMES", "OUTPUTS", "PAPER_MODEL", "RobotModel"]
+
 #: Index and columns of :attr:`RobotModel.coefficients`.
 COEFFICIENT_NAMES = ("a1", "a2", "b1", "b2")
 OUTPUTS = ("x", "y", "theta")
@@ -141,8 +143,8 @@ class RobotModel:
         return pd.DataFrame(rows).T
 
     # -------------------------------------------------------------- simulation
-    def simulate(self, u1, u2, initial=None):
-        """Run the model free, from the inputs alone.
+    def simulate(self, u1, u2, initial=None, equation_noise=None):
+        """Run the model free, from the inputs alone (the one forward simulation of eq. 4).
 
         Before sample 0 the robot is taken at rest at ``initial`` with zero
         inputs, so ``u1[k]`` first acts on sample ``k + delay``.
@@ -153,6 +155,11 @@ class RobotModel:
             Commands for the right and left motor [command units], one per sample.
         initial : mapping, optional
             Starting ``x``, ``y`` [px] and ``theta`` [rad]; default all zero.
+        equation_noise : pandas.DataFrame or mapping, optional
+            Noise added to the right-hand side of each line, one value per
+            sample: columns ``x``, ``y`` [px] and ``theta`` [rad] (any may be
+            left out); the noise ``v_k`` of ``y_k = ... + v_k`` that least
+            squares and extended least squares see.
 
         Returns
         -------
@@ -175,6 +182,18 @@ class RobotModel:
                                  "use 'x', 'y' and 'theta'.")
             start.update({k: float(v) for k, v in initial.items()})
         n, d = len(u1), self.delay
+        noise = {}
+        if equation_noise is not None:
+            unknown = set(equation_noise) - set(OUTPUTS)
+            if unknown:
+                raise ValueError(f"equation_noise has unknown columns {sorted(unknown)}; use "
+                                 "'x', 'y' and 'theta'.")
+            for c in equation_noise:
+                v = np.asarray(equation_noise[c], dtype=float)
+                if v.shape != (n,) or not np.isfinite(v).all():
+                    raise ValueError(f"equation_noise[{c!r}] must hold {n} finite values (one "
+                                     f"per sample), got shape {v.shape}.")
+                noise[c] = v
         # inputs delayed by d samples, zero before the record starts
         u1d = np.concatenate([np.zeros(d), u1])[:n]
         u2d = np.concatenate([np.zeros(d), u2])[:n]
@@ -186,6 +205,8 @@ class RobotModel:
             theta_prev = np.concatenate([[start["theta"]], out["theta"][:-1]]) \
                 if c != "theta" else None
             forcing = (b1 * u1d + b2 * u2d) * _input_factor(c, theta_prev)
+            if c in noise:
+                forcing = forcing + noise[c]
             den = [1.0, -a1, -a2]
             zi = signal.lfiltic([1.0], den, y=[start[c], start[c]])
             out[c], _ = signal.lfilter([1.0], den, forcing, zi=zi)

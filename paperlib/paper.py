@@ -8,6 +8,12 @@ exactly once. Nothing in this module is computed.
 
 import pandas as pd
 
+__all__ = ["COEFFICIENTS", "COMMAND_LEVELS", "COMMAND_MAX", "COMMAND_MIN",
+           "CRITICAL_GAIN_NO_DELAY", "CRITICAL_GAIN_WITH_DELAY", "DEAD_TIME_S", "DELAY", "DT",
+           "ELS_ITERATIONS", "FRAME_RATE_HZ", "PREDICTION_HORIZON", "ROBOT_SIZE_CM",
+           "SERVO_SPEED_RPM", "STEP_DURATION_S", "STEP_SETPOINT_RAD", "THETA_GAIN_K",
+           "THETA_TF_DELAY", "TOP_SPEED_CM_S", "WHEEL_RADIUS_CM"]
+
 #: Frame rate of the vision system [frames/s] (section 2).
 FRAME_RATE_HZ = 40.0
 #: Sampling time of the identified model [s] (section 3.1).

@@ -3,6 +3,8 @@
 import os
 from pathlib import Path
 
+__all__ = ["DATA", "ROOT", "figures_dir"]
+
 #: The repository root (paperlib is installed in editable mode from it).
 ROOT = Path(__file__).resolve().parent.parent
 #: Shipped datasets.

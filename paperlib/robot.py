@@ -64,6 +64,8 @@ import pandas as pd
 from . import paper
 from .checks import COLUMNS
 
+__all__ = ["DEFAULT_PARAMS", "POSE", "RobotParams", "VirtualRobot", "quantise_command"]
+
 #: Index of the measurement returned by :meth:`VirtualRobot.reset` and :meth:`VirtualRobot.step`.
 POSE = ("x", "y", "theta")
 

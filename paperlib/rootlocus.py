@@ -23,6 +23,9 @@ import control
 import numpy as np
 from scipy import optimize
 
+__all__ = ["critical_gain", "critical_poles", "locus_branches", "monic_theta_tf", "poles_at_gain",
+           "schur_stable"]
+
 #: Frequencies on the grid that brackets the crossings (per unit of the half circle).
 _GRID = 20001
 

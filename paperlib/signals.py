@@ -1,7 +1,10 @@
-"""Excitation signals: PRBS (a maximum-length sequence) and steps."""
+"""Signals: PRBS (a maximum-length sequence), steps, scripted manoeuvres, and a
+counter-based Gaussian noise generator for batches of closed loops."""
 
 import numpy as np
 from scipy import signal
+
+__all__ = ["gaussian_noise", "noise_keys", "noise_pair", "piecewise", "prbs", "step"]
 
 
 def prbs(n, amplitude, hold=1, seed=0):
@@ -78,3 +81,77 @@ def piecewise(segments, dt):
     u1 = np.repeat([float(s[1]) for s in segments], counts)
     u2 = np.repeat([float(s[2]) for s in segments], counts)
     return u1, u2
+
+
+# ----------------------------------------------------------------- counter-based noise
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+
+
+_MIX1 = np.uint64(0xBF58476D1CE4E5B9)
+
+
+_MIX2 = np.uint64(0x94D049BB133111EB)
+
+
+def _splitmix(x):
+    """The splitmix64 finaliser on uint64 arrays (wraps modulo 2^64)."""
+    x = x ^ (x >> np.uint64(30))
+    x = x * _MIX1
+    x = x ^ (x >> np.uint64(27))
+    x = x * _MIX2
+    return x ^ (x >> np.uint64(31))
+
+
+def _check_seeds(seeds):
+    seeds = np.atleast_1d(np.asarray(seeds))
+    if not np.issubdtype(seeds.dtype, np.integer) or (seeds < 0).any():
+        raise ValueError("seeds must be non-negative integers; use e.g. np.arange(n) as seeds.")
+    return seeds
+
+
+def noise_keys(seeds):
+    """Per-seed keys of :func:`gaussian_noise` (computed once per batch)."""
+    return _splitmix(_check_seeds(seeds).astype(np.uint64) * _GOLDEN + np.uint64(1))
+
+
+def noise_pair(keys, pair):
+    """Draws ``2 pair`` and ``2 pair + 1`` of every key: both outputs of one Box-Muller step.
+
+    One splitmix64 output per pair; its two 32-bit halves are the two uniforms
+    (the normal's tails are cut at 6.7 standard deviations).
+    """
+    bits = _splitmix(keys + np.array([int(pair) + 1], dtype=np.uint64) * _GOLDEN)
+    scale = 2.0 ** -32
+    v1 = ((bits >> np.uint64(32)).astype(float) + 0.5) * scale            # in (0, 1)
+    # the angle in single precision: its cos and sin are ten times cheaper, and
+    # 7 significant digits are plenty for noise
+    v2 = (bits & np.uint64(0xFFFFFFFF)).astype(np.float32) * np.float32(2.0 * np.pi * scale)
+    radius = np.sqrt(-2.0 * np.log(v1))
+    return radius * np.cos(v2).astype(float), radius * np.sin(v2).astype(float)
+
+
+def gaussian_noise(seeds, k):
+    """Standard normal draws indexed by (seed, sample), vectorised over seeds.
+
+    numpy's generators draw a stream per seed, so a batch with one seed per
+    case would need a loop over cases; this counter-based generator (splitmix64
+    of seed and pair index ``j = k // 2``, then Box-Muller: samples ``2j`` and
+    ``2j + 1`` are its two outputs) gives draw ``k`` of every seed at once,
+    and the same value whether one case or ten thousand are run.
+
+    Parameters
+    ----------
+    seeds : int or array_like of int
+        Non-negative seeds, one per case.
+    k : int
+        Sample index (>= 0).
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape of ``np.atleast_1d(seeds)``, float.
+    """
+    if int(k) != k or k < 0:
+        raise ValueError(f"k must be a sample index >= 0, got {k!r}.")
+    return noise_pair(noise_keys(seeds), int(k) // 2)[int(k) % 2]
+

@@ -7,6 +7,8 @@ import pandas as pd
 
 from .paths import figures_dir
 
+__all__ = ["SUMMARY_COLUMNS", "Summary", "write_markdown"]
+
 SUMMARY_COLUMNS = ["quantity", "paper", "ours", "unit", "note"]
 
 

@@ -5,15 +5,14 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from paperlib import control as ctl
-from paperlib import figures
+from paperlib import figures, loops
 from paperlib.model import PAPER_MODEL
 
 
 @pytest.fixture(scope="module")
 def runs():
-    plant = ctl.ModelPlant(PAPER_MODEL)
-    return {s: ctl.closed_loop(plant, 0.02, 1e-4, s, duration=3.0)
+    plant = loops.ModelPlant(PAPER_MODEL)
+    return {s: loops.closed_loop(plant, 0.02, 1e-4, s, duration=3.0)
             for s in ("none", "predictor", "smith")}
 
 
@@ -44,7 +43,7 @@ def test_response_panels_one_axes_per_panel(runs):
     t = runs["none"]["t"]
     panels = {"a": {"none": (t, runs["none"]["theta"])},
               "b": {"delay 7": (t, runs["smith"]["theta"]), "delay 9": (t, 0 * t)}}
-    fig = figures.response_panels(panels, setpoint=1.0, xlim=(0, 3), marks={"b": 1.5})
+    fig = figures.plot_response_panels(panels, setpoint=1.0, xlim=(0, 3), marks={"b": 1.5})
     assert [ax.get_title() for ax in fig.axes] == ["a", "b"]
     labels = [ln.get_label() for ln in fig.axes[1].get_lines()
               if not ln.get_label().startswith("_")]
@@ -52,7 +51,7 @@ def test_response_panels_one_axes_per_panel(runs):
     assert any(np.allclose(line.get_xdata(), 1.5) for line in fig.axes[1].get_lines())
     plt.close(fig)
     with pytest.raises(ValueError, match="empty"):
-        figures.response_panels({})
+        figures.plot_response_panels({})
 
 
 def test_settling_vs_noise_clips_inf_to_the_axis():
@@ -60,14 +59,14 @@ def test_settling_vs_noise_clips_inf_to_the_axis():
                           "scheme": ["none", "none", "predictor", "predictor"],
                           "median": [1.0, 1.0, 0.5, 0.8], "min": [1.0, 0.9, 0.5, 0.7],
                           "max": [1.0, 1.1, 0.5, np.inf]})
-    fig = figures.settling_vs_noise(table)
+    fig = figures.plot_settling_vs_noise(table)
     ax = fig.axes[0]
     top = ax.get_ylim()[1]
     assert np.isfinite(top) and top > 1.1
     assert len(ax.containers) == 2                    # one errorbar per scheme
     plt.close(fig)
     with pytest.raises(ValueError, match="columns"):
-        figures.settling_vs_noise(table.drop(columns="max"))
+        figures.plot_settling_vs_noise(table.drop(columns="max"))
 
 
 def test_settling_vs_gain_one_curve_per_loop_and_the_target_line():
@@ -76,7 +75,7 @@ def test_settling_vs_gain_one_curve_per_loop_and_the_target_line():
                           "kp": [0.01, 0.02, 0.01, 0.02, 0.01, 0.02],
                           "settling_median": [0.8, np.inf, 0.6, 0.5, 0.7, 0.45],
                           "settled": [True, False, True, True, True, False]})
-    fig = figures.settling_vs_gain(table, ratio=2.0, y_max=2.0)
+    fig = figures.plot_settling_vs_gain(table, ratio=2.0, y_max=2.0)
     ax = fig.axes[0]
     assert ax.get_xscale() == "log"
     assert [t.get_text() for t in ax.get_legend().get_texts()] == [
@@ -87,9 +86,9 @@ def test_settling_vs_gain_one_curve_per_loop_and_the_target_line():
     assert max(np.max(line.get_ydata()) for line in ax.lines) <= 2.0   # inf drawn at the top
     plt.close(fig)
     with pytest.raises(ValueError, match="robot_gain_sweep"):
-        figures.settling_vs_gain(table.drop(columns="settled"))
+        figures.plot_settling_vs_gain(table.drop(columns="settled"))
     with pytest.raises(ValueError, match="ratio"):
-        figures.settling_vs_gain(table, ratio=0.0)
+        figures.plot_settling_vs_gain(table, ratio=0.0)
 
 
 def test_settling_vs_gain_draws_a_wide_sweep():
@@ -98,6 +97,6 @@ def test_settling_vs_gain_draws_a_wide_sweep():
              "settled": True} for h in range(1, 8) for f in (4.0, 16.0, 64.0) for k in (0.01, 0.02)]
     rows.append({"scheme": "none", "horizon": 0, "factor": 4.0, "kp": 0.01,
                  "settling_median": 0.6, "settled": True})
-    fig = figures.settling_vs_gain(pd.DataFrame(rows))
+    fig = figures.plot_settling_vs_gain(pd.DataFrame(rows))
     assert len(fig.axes[0].get_legend().get_texts()) == 22
     plt.close(fig)

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from paperlib import figures
-from paperlib.analysis import critical_gain_vs_delay
 from paperlib.model import PAPER_MODEL
 from paperlib.rootlocus import monic_theta_tf
+from paperlib.stability import critical_gain_vs_delay
 
 
 @pytest.fixture(autouse=True)
@@ -46,7 +46,7 @@ def test_fig7_crosses_where_the_constant_term_reaches_one():
 
 def test_root_locus_branches_start_at_the_open_loop_poles():
     sys = monic_theta_tf(PAPER_MODEL.with_changes(delay=3))
-    ax = figures.root_locus(sys).axes[0]
+    ax = figures.plot_root_locus(sys).axes[0]
     starts = sorted(complex(line.get_xdata()[0], line.get_ydata()[0]).real
                     for line in ax.lines if line.get_color() == "C0")
     np.testing.assert_allclose(starts, [0.0, 0.564, 1.0], atol=1e-9)
@@ -54,14 +54,14 @@ def test_root_locus_branches_start_at_the_open_loop_poles():
 
 def test_root_locus_rejects_continuous_systems_and_bad_zoom():
     with pytest.raises(ValueError, match="discrete"):
-        figures.root_locus(control.tf([1.0], [1.0, 1.0]))
+        figures.plot_root_locus(control.tf([1.0], [1.0, 1.0]))
     with pytest.raises(ValueError, match="zoom"):
-        figures.root_locus(monic_theta_tf(PAPER_MODEL), zoom=(1.0, 0.5, -0.2, 0.2))
+        figures.plot_root_locus(monic_theta_tf(PAPER_MODEL), zoom=(1.0, 0.5, -0.2, 0.2))
 
 
 def test_critical_gain_curve_plots_the_table_and_the_marks():
     table = critical_gain_vs_delay(PAPER_MODEL, np.arange(2, 18))
-    fig = figures.critical_gain_curve(table, marks=[(6, "d = 8")],
+    fig = figures.plot_critical_gain_curve(table, marks=[(6, "d = 8")],
                                       paper_points=[(7, 0.07, "paper")])
     ax = fig.axes[0]
     curve = ax.lines[0]

@@ -27,7 +27,7 @@ def fitted():
 
 def test_fig04_marks_the_dead_time_on_three_panels():
     step = datasets.load("step_response")
-    fig = figures.fig04_step_response(step, 0.216)
+    fig = figures.fig4(step, 0.216)
     assert isinstance(fig, Figure) and len(fig.axes) == 3
     # the shaded band spans step time .. step time + dead time
     band = fig.axes[1].patches[0].get_bbox()
@@ -36,18 +36,18 @@ def test_fig04_marks_the_dead_time_on_three_panels():
     assert fig.axes[2].get_xlim()[1] <= 2.5
     flat = step.assign(u1=0.0, u2=0.0)
     with pytest.raises(ValueError, match="no step"):
-        figures.fig04_step_response(flat, 0.2)
+        figures.fig4(flat, 0.2)
     with pytest.raises(ValueError, match="no step"):
-        figures.dead_time_zoom(flat, 0.2)
-    assert len(figures.dead_time_zoom(step, 0.216).axes) == 1
+        figures.plot_dead_time_zoom(flat, 0.2)
+    assert len(figures.plot_dead_time_zoom(step, 0.216).axes) == 1
 
 
 def test_fig05_and_the_prbs_spectra():
     data = datasets.load("prbs_identification")
-    fig = figures.fig05_prbs_data(data)
+    fig = figures.fig5(data)
     assert len(fig.axes) == 3 and fig.axes[2].get_xlim()[1] <= 30.0
     u = signals.prbs(512, 10, hold=3, seed=0)
-    fig = figures.prbs_vs_step_spectra(u, signals.step(512, 10, start=256), paper.DT)
+    fig = figures.plot_prbs_vs_step_spectra(u, signals.step(512, 10, start=256), paper.DT)
     assert len(fig.axes) == 3 and len(fig.axes[1].lines) == 2
 
 
@@ -55,31 +55,31 @@ def test_sampling_time_plot_has_one_axes_per_signal_plus_the_band():
     t = np.arange(4000) * 0.003
     y = np.sin(2 * np.pi * t / 0.6) + 0.2 * np.sin(2 * np.pi * t / 0.17)
     checks = {"a": sampling_time_check(y, 0.003), "b": sampling_time_check(y ** 3, 0.003)}
-    fig = figures.sampling_time_plot(checks, T=paper.DT)
+    fig = figures.plot_sampling_time(checks, T=paper.DT)
     assert len(fig.axes) == 3
     with pytest.raises(ValueError, match="empty"):
-        figures.sampling_time_plot({})
+        figures.plot_sampling_time({})
 
 
 def test_els_validation_and_residual_figures(fitted):
     data, els = fitted
-    fig = figures.els_convergence(els.history, paper.COEFFICIENTS)
+    fig = figures.plot_els_convergence(els.history, paper.COEFFICIENTS)
     assert len(fig.axes) == 9
     first = fig.axes[0].lines[0].get_xydata()
     assert first[0, 0] == 0 and first[-1, 0] == 10
     val = datasets.load("validation_trajectory")
     free = els.simulate(val["u1"], val["u2"], initial=val.iloc[0][["x", "y", "theta"]])
-    fig = figures.validation_plot(val, els.predict(val, 1), free)
+    fig = figures.plot_validation(val, els.predict(val, 1), free)
     assert len(fig.axes) == 3 and len(fig.axes[0].lines) == 3
     corr = residual_correlations(els.residuals, data[["u1", "u2"]])
-    fig = figures.residual_tests_plot(corr, title="t")
+    fig = figures.plot_residual_tests(corr, title="t")
     assert len(fig.axes) == 6
 
 
 def test_experiment_figures():
     loop = experiments.open_closed_loop_study(seeds=[0], n=400)
-    fig = figures.open_closed_loop_plot(loop)
+    fig = figures.plot_open_closed_loop(loop)
     assert len(fig.axes) == 2 and len(fig.axes[0].patches) == 2
     table = experiments.excitation_study(amplitudes=(3.0, 10.0), seeds=[0], n=300)
-    fig = figures.excitation_plot(experiments.excitation_summary(table))
+    fig = figures.plot_excitation(experiments.excitation_summary(table))
     assert len(fig.axes) == 3

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from paperlib import figures
-from paperlib.analysis import prediction_error_vs_horizon
+from paperlib.identify import prediction_error_vs_horizon
 from paperlib.model import PAPER_MODEL
 from paperlib.signals import prbs
 
@@ -50,7 +50,7 @@ def test_prediction_error_draws_each_table_in_three_panels(record):
     tables = {"model": prediction_error_vs_horizon(PAPER_MODEL, record, range(1, 6)),
               "other": prediction_error_vs_horizon(PAPER_MODEL.with_changes(delay=7), record,
                                                    range(1, 6))}
-    fig = figures.prediction_error(tables, marks=[(3, "three")])
+    fig = figures.plot_prediction_error(tables, marks=[(3, "three")])
     assert len(fig.axes) == 3
     for ax, column in zip(fig.axes, ["x", "y", "theta"], strict=True):
         curves = [line for line in ax.lines if line.get_label() in tables]

@@ -5,8 +5,7 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
-from paperlib import figures, paper
-from paperlib import whatif as wi
+from paperlib import figures, paper, stability, whatif
 from paperlib.model import PAPER_MODEL
 
 
@@ -17,10 +16,10 @@ def _close():
 
 
 def test_stability_map_one_panel_per_scheme_and_markers():
-    table = wi.stability_map(PAPER_MODEL, np.geomspace(0.005, 2.0, 8), [1e-4, 1e-3],
+    table = whatif.stability_map(PAPER_MODEL, np.geomspace(0.005, 2.0, 8), [1e-4, 1e-3],
                              duration=2.0)
-    fig = figures.stability_map(table, markers={"tuned": ("predictor", 0.16, 0.0)},
-                                critical={"none": wi.loop_critical_gain(PAPER_MODEL)})
+    fig = figures.plot_stability_map(table, markers={"tuned": ("predictor", 0.16, 0.0)},
+                                critical={"none": stability.loop_critical_gain(PAPER_MODEL)})
     assert isinstance(fig, Figure)
     panels = [ax for ax in fig.axes if ax.get_title()]
     assert [ax.get_title() for ax in panels] == ["PI alone", "PI + predictor"]
@@ -32,9 +31,9 @@ def test_stability_map_one_panel_per_scheme_and_markers():
 
 
 def test_delay_mismatch_marks_the_unstable_loops():
-    table = wi.delay_mismatch(PAPER_MODEL, {"pred": ("predictor", 0.16, 0.0)}, [-1, 0, 1],
+    table = whatif.delay_mismatch(PAPER_MODEL, {"pred": ("predictor", 0.16, 0.0)}, [-1, 0, 1],
                               duration=3.0)
-    fig = figures.delay_mismatch(table)
+    fig = figures.plot_delay_mismatch(table)
     ax = fig.axes[0]
     open_circles = [ln for ln in ax.get_lines() if ln.get_marker() == "o" and ln.get_xdata().size]
     assert sorted(open_circles[0].get_xdata()) == [-1, 1]      # only the mismatched loops
@@ -42,8 +41,8 @@ def test_delay_mismatch_marks_the_unstable_loops():
 
 
 def test_critical_gain_figure_shows_the_paper_values():
-    table = wi.critical_gain_table(PAPER_MODEL, range(1, 10))
-    fig = figures.stability_limits_vs_delay(table)
+    table = stability.critical_gain_table(PAPER_MODEL, range(1, 10))
+    fig = figures.plot_stability_limits_vs_delay(table)
     assert len(fig.axes) == 2
     star = [ln for ln in fig.axes[0].get_lines() if ln.get_label() == "paper, Fig. 6"][0]
     assert (star.get_xdata()[0], star.get_ydata()[0]) == (paper.DELAY,
@@ -53,16 +52,18 @@ def test_critical_gain_figure_shows_the_paper_values():
 
 
 def test_estimator_bias_one_panel_per_line():
-    table = wi.estimator_bias(noise_levels=(0.0, 1.0), seeds=range(3), n_samples=400)
-    fig = figures.estimator_bias(wi.bias_summary(table))
+    table = whatif.estimator_bias(noise_levels=(0.0, 1.0), seeds=range(3), n_samples=400)
+    fig = figures.plot_estimator_bias(whatif.bias_summary(table))
     assert [ax.get_title() for ax in fig.axes] == ["a1 of the theta line", "a1 of the x line",
                                                    "a1 of the y line"]
 
 
 def test_response_and_locus_says_whether_the_loop_is_stable():
-    k_c = wi.loop_critical_gain(PAPER_MODEL)
-    calm = figures.response_and_locus(PAPER_MODEL, 0.5 * k_c, 0.0, predictor=False)
-    wild = figures.response_and_locus(PAPER_MODEL, 1.2 * k_c, 0.0, predictor=False)
+    k_c = stability.loop_critical_gain(PAPER_MODEL)
+    calm = figures.plot_response_and_locus(
+        whatif.loop_response_and_poles(PAPER_MODEL, 0.5 * k_c, 0.0, predictor=False))
+    wild = figures.plot_response_and_locus(
+        whatif.loop_response_and_poles(PAPER_MODEL, 1.2 * k_c, 0.0, predictor=False))
     assert calm.axes[0].get_title().startswith("stable")
     assert wild.axes[0].get_title().startswith("UNSTABLE")
     assert f"{k_c:.4f}" in calm.axes[1].get_title()

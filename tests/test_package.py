@@ -8,7 +8,7 @@ import pytest
 
 import paperlib as pl
 from paperlib import summary
-from paperlib.figures import field_view, record_panels, save
+from paperlib.figures import plot_field_view, plot_record_panels, save
 from paperlib.signals import piecewise
 
 matplotlib.use("Agg")
@@ -32,7 +32,7 @@ def test_summary_gathers_every_notebook_into_markdown(figures_tmp):
 
 def test_save_writes_png_and_returns_a_relative_name(figures_tmp):
     data = pl.PAPER_MODEL.simulate(np.ones(50), -np.ones(50))
-    name = save(record_panels(data, t_max=1.0), "panel")
+    name = save(plot_record_panels(data, t_max=1.0), "panel")
     assert name == "panel.png"
     assert (figures_tmp / "panel.png").read_bytes()[:4] == b"\x89PNG"
 
@@ -40,7 +40,7 @@ def test_save_writes_png_and_returns_a_relative_name(figures_tmp):
 def test_field_view_keeps_image_orientation():
     data = pl.PAPER_MODEL.simulate(np.full(80, 5.0), np.full(80, 5.0),
                                    initial=dict(x=100, y=100, theta=0.5))
-    ax = field_view(data, robot_px=(20, 15)).axes[0]
+    ax = plot_field_view(data, robot_px=(20, 15)).axes[0]
     bottom, top = ax.get_ylim()
     assert bottom > top          # y grows downwards, as in the camera image
     assert len(ax.patches) > 2   # field plus robot squares

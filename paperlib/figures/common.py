@@ -4,6 +4,8 @@ import matplotlib as mpl
 
 from ..paths import figures_dir
 
+__all__ = ["SAVE_DPI", "save", "set_style"]
+
 #: Resolution of the PNG files written to figures/.
 SAVE_DPI = 120
 

@@ -9,7 +9,9 @@ from matplotlib.patches import Rectangle
 
 from ..rootlocus import critical_gain, locus_branches, monic_theta_tf, poles_at_gain
 
-#: Locus gains per branch drawn by :func:`root_locus` (log-spaced around the critical gain).
+__all__ = ["LOCUS_POINTS", "fig6", "fig7", "plot_critical_gain_curve", "plot_root_locus"]
+
+#: Locus gains per branch drawn by :func:`plot_root_locus` (log-spaced around the critical gain).
 LOCUS_POINTS = 600
 
 
@@ -71,7 +73,7 @@ def _draw_locus(ax, sys, branches):
     ax.set_ylabel("Im z")
 
 
-def root_locus(sys, title=None, lim=1.1, zoom=None):
+def plot_root_locus(sys, title=None, lim=1.1, zoom=None):
     """Root locus of ``1 + K G(z) = 0`` with the unit circle and the critical gain marked.
 
     The branches come from :func:`paperlib.rootlocus.locus_branches`
@@ -153,7 +155,7 @@ def fig6(model, extra_delay=1, zoom=(0.5, 1.06, -0.3, 0.3)):
     extra_delay : int
         Samples added to the model's delay (1 gives the paper's ``z^-7`` for ``d = 8``).
     zoom : tuple of float, optional
-        Region magnified beside the plane (see :func:`root_locus`); None for none.
+        Region magnified beside the plane (see :func:`plot_root_locus`); None for none.
 
     Returns
     -------
@@ -162,7 +164,7 @@ def fig6(model, extra_delay=1, zoom=(0.5, 1.06, -0.3, 0.3)):
     sys = monic_theta_tf(model, extra_delay=extra_delay)
     n = model.delay + extra_delay - 2
     p = _velocity_pole(model)
-    return root_locus(sys, title=rf"Fig. 6: with dead time, $z^{{-{n}}} / ((z-1)(z-{p:.3f}))$",
+    return plot_root_locus(sys, title=rf"Fig. 6: with dead time, $z^{{-{n}}} / ((z-1)(z-{p:.3f}))$",
                       zoom=zoom)
 
 
@@ -182,12 +184,12 @@ def fig7(model):
     """
     sys = monic_theta_tf(model.with_changes(delay=2))
     p = _velocity_pole(model)
-    return root_locus(sys, title=rf"Fig. 7: without dead time, $1 / ((z-1)(z-{p:.3f}))$")
+    return plot_root_locus(sys, title=rf"Fig. 7: without dead time, $1 / ((z-1)(z-{p:.3f}))$")
 
 
-def critical_gain_curve(table, marks=(), paper_points=()):
+def plot_critical_gain_curve(table, marks=(), paper_points=()):
     """The stability limit against the dead time (a table of
-    :func:`paperlib.analysis.critical_gain_vs_delay`).
+    :func:`paperlib.stability.critical_gain_vs_delay`).
 
     Parameters
     ----------

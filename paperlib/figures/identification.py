@@ -9,7 +9,11 @@ from scipy import signal
 
 from .. import paper
 from ..model import OUTPUTS
-from .records import record_panels
+from .records import plot_record_panels
+
+__all__ = ["fig4", "fig5", "plot_dead_time_zoom", "plot_els_convergence", "plot_excitation",
+           "plot_open_closed_loop", "plot_prbs_vs_step_spectra", "plot_residual_tests",
+           "plot_sampling_time", "plot_validation"]
 
 _LABELS = {"x": "x [px]", "y": "y [px]", "theta": r"$\theta$ [rad]"}
 
@@ -25,7 +29,7 @@ def _mark_dead_time(ax, step_time, dead_time, text=True):
                     textcoords="offset points", color="C3", fontsize=8, va="center")
 
 
-def fig04_step_response(data, dead_time, t_max=2.5):
+def fig4(data, dead_time, t_max=2.5):
     """Fig. 4: the step response on three stacked panels, the dead time marked.
 
     Parameters
@@ -42,7 +46,7 @@ def fig04_step_response(data, dead_time, t_max=2.5):
     matplotlib.figure.Figure
         Axes: inputs, position, heading (shared time axis).
     """
-    fig = record_panels(data, t_max=t_max, title="Step response (Fig. 4)")
+    fig = plot_record_panels(data, t_max=t_max, title="Step response (Fig. 4)")
     u = data[["u1", "u2"]].to_numpy()
     changed = np.flatnonzero(np.any(u != u[0], axis=1))
     if len(changed) == 0:
@@ -54,7 +58,7 @@ def fig04_step_response(data, dead_time, t_max=2.5):
     return fig
 
 
-def dead_time_zoom(data, dead_time, column="x", pre_samples=None, band_sigmas=4.0, t_max=0.6):
+def plot_dead_time_zoom(data, dead_time, column="x", pre_samples=None, band_sigmas=4.0, t_max=0.6):
     """How to read the dead time by hand: the first second of one output, its noise band.
 
     Parameters
@@ -98,7 +102,7 @@ def dead_time_zoom(data, dead_time, column="x", pre_samples=None, band_sigmas=4.
     return fig
 
 
-def prbs_vs_step_spectra(prbs_signal, step_signal, dt, max_lag=40):
+def plot_prbs_vs_step_spectra(prbs_signal, step_signal, dt, max_lag=40):
     """Why PRBS: the two signals, their autocorrelations and their power spectra.
 
     Parameters
@@ -137,7 +141,7 @@ def prbs_vs_step_spectra(prbs_signal, step_signal, dt, max_lag=40):
     return fig
 
 
-def sampling_time_plot(checks, T=paper.DT):
+def plot_sampling_time(checks, T=paper.DT):
     """The sampling-time rule of ref. [10]: autocorrelations, their first minima and the band.
 
     Parameters
@@ -186,7 +190,7 @@ def sampling_time_plot(checks, T=paper.DT):
     return fig
 
 
-def fig05_prbs_data(data, t_max=30.0):
+def fig5(data, t_max=30.0):
     """Fig. 5: part of the PRBS data used for estimation (inputs, x and y, unwrapped theta).
 
     Parameters
@@ -201,11 +205,11 @@ def fig05_prbs_data(data, t_max=30.0):
     matplotlib.figure.Figure
     """
     amp = float(np.abs(data[["u1", "u2"]].to_numpy()).max())
-    return record_panels(data, t_max=t_max, title="PRBS identification data (Fig. 5)",
+    return plot_record_panels(data, t_max=t_max, title="PRBS identification data (Fig. 5)",
                          inputs_ylim=(-1.3 * amp, 1.3 * amp))
 
 
-def els_convergence(history, paper_coefficients=None, coefficients=("a1", "b1", "b2")):
+def plot_els_convergence(history, paper_coefficients=None, coefficients=("a1", "b1", "b2")):
     """ELS iteration by iteration: each coefficient of each line against the iteration.
 
     Parameters
@@ -245,7 +249,7 @@ def els_convergence(history, paper_coefficients=None, coefficients=("a1", "b1", 
     return fig
 
 
-def validation_plot(data, one_step, free_run, t_max=None):
+def plot_validation(data, one_step, free_run, t_max=None):
     """Measured outputs of a validation record against the one-step and free-run predictions.
 
     Parameters
@@ -277,7 +281,7 @@ def validation_plot(data, one_step, free_run, t_max=None):
     return fig
 
 
-def residual_tests_plot(corr, title=None):
+def plot_residual_tests(corr, title=None):
     """Residual autocorrelation and residual-input cross-correlation with the 95 % band.
 
     Parameters
@@ -317,7 +321,7 @@ def residual_tests_plot(corr, title=None):
     return fig
 
 
-def open_closed_loop_plot(table):
+def plot_open_closed_loop(table):
     """Consideration 1: the turn-rate gain error of each seed, closed against open loop.
 
     Parameters
@@ -348,7 +352,7 @@ def open_closed_loop_plot(table):
     return fig
 
 
-def excitation_plot(summary):
+def plot_excitation(summary):
     """Considerations 2 and 3: collisions and identified gains against the PRBS amplitude.
 
     Parameters

@@ -4,7 +4,9 @@ trajectory (Fig. 9) and the prediction error against the horizon."""
 import matplotlib.pyplot as plt
 from matplotlib.patches import Circle, FancyBboxPatch
 
-from .records import field_view
+from .records import plot_field_view
+
+__all__ = ["fig8", "fig9", "plot_prediction_error"]
 
 
 def _box(ax, xy, text, width=1.9, height=0.8, color="0.95"):
@@ -123,7 +125,7 @@ def fig9(data, predictions, field_px, robot_px, view_px=(350.0, 200.0), every=No
     fig, axes = plt.subplots(1, n, figsize=(width, 4.6 * view_px[1] / view_px[0] + 1.0),
                              sharey=True, squeeze=False)
     for i, (ax, (label, predicted)) in enumerate(zip(axes[0], predictions.items(), strict=True)):
-        field_view(data, field_px=field_px, robot_px=robot_px, every=every, ax=ax,
+        plot_field_view(data, field_px=field_px, robot_px=robot_px, every=every, ax=ax,
                    label="measured", color="k", linewidth=1.1)
         ax.plot(predicted["x"], predicted["y"], linestyle=":", linewidth=1.5, color=f"C{i}",
                 label="predicted")
@@ -137,13 +139,13 @@ def fig9(data, predictions, field_px, robot_px, view_px=(350.0, 200.0), every=No
     return fig
 
 
-def prediction_error(tables, marks=()):
+def plot_prediction_error(tables, marks=()):
     """RMSE of the prediction against the horizon, one panel per output.
 
     Parameters
     ----------
     tables : dict of str to pandas.DataFrame
-        Label -> table of :func:`paperlib.analysis.prediction_error_vs_horizon`
+        Label -> table of :func:`paperlib.identify.prediction_error_vs_horizon`
         (index ``horizon`` [samples], columns ``x``, ``y`` [px], ``theta`` [rad]).
     marks : sequence of (int, str)
         Horizons to mark with a vertical line and a label.

@@ -4,8 +4,10 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.patches import Rectangle
 
+__all__ = ["plot_field_view", "plot_record_panels"]
 
-def record_panels(data, t_max=None, title=None, inputs_ylim=None, position_ylim=None,
+
+def plot_record_panels(data, t_max=None, title=None, inputs_ylim=None, position_ylim=None,
                   theta_ylim=None):
     """Three stacked panels on a shared time axis, as in the paper's Figs. 4 and 5.
 
@@ -48,7 +50,7 @@ def record_panels(data, t_max=None, title=None, inputs_ylim=None, position_ylim=
     return fig
 
 
-def field_view(data, field_px=(350.0, 200.0), robot_px=None, every=None, ax=None,
+def plot_field_view(data, field_px=(350.0, 200.0), robot_px=None, every=None, ax=None,
                label="measured", **line_style):
     """The trajectory in the image plane, drawn to scale (y pointing down, as the camera sees it).
 

@@ -2,10 +2,12 @@
 
 import matplotlib.pyplot as plt
 
-from .records import field_view
+from .records import plot_field_view
+
+__all__ = ["plot_manoeuvre"]
 
 
-def manoeuvre(measured, simulated, field_px, robot_px):
+def plot_manoeuvre(measured, simulated, field_px, robot_px):
     """A scripted manoeuvre seen by the camera, beside eq. (5) run free on the same commands.
 
     Parameters
@@ -24,7 +26,7 @@ def manoeuvre(measured, simulated, field_px, robot_px):
     """
     fig, (ax_field, ax_theta) = plt.subplots(
         1, 2, figsize=(9.0, 3.4), gridspec_kw={"width_ratios": [field_px[0] / field_px[1], 1.0]})
-    field_view(measured, field_px=field_px, robot_px=robot_px, ax=ax_field,
+    plot_field_view(measured, field_px=field_px, robot_px=robot_px, ax=ax_field,
                label="virtual robot (camera)")
     ax_field.plot(simulated["x"], simulated["y"], ":", color="C1", label="eq. (5), free run")
     ax_field.legend(loc="lower right")

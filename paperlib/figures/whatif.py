@@ -1,25 +1,27 @@
 """Figures of notebook 09 (what if...?): stability maps, delay mismatch, limits, estimator bias.
 
 The static sweeps and the interactive panel draw with the same functions:
-:func:`response_and_locus` is what :func:`interactive_panel` redraws on every
+:func:`plot_response_and_locus` is what :func:`interactive_panel` redraws on every
 change of a slider, and it computes with :mod:`paperlib.whatif`, as the
 sweeps do.
 """
 
 import matplotlib.pyplot as plt
 import numpy as np
-import pandas as pd
 from matplotlib.colors import LogNorm
 
 from .. import paper
 from .. import whatif as wi
+
+__all__ = ["SCHEME_COLOURS", "interactive_panel", "plot_delay_mismatch", "plot_estimator_bias",
+           "plot_response_and_locus", "plot_stability_limits_vs_delay", "plot_stability_map"]
 
 #: Colours of the schemes, shared by every figure of the module.
 SCHEME_COLOURS = {"none": "C0", "predictor": "C1", "smith": "C2"}
 _SCHEME_NAMES = {"none": "PI alone", "predictor": "PI + predictor", "smith": "PI + Smith"}
 
 
-def stability_map(table, markers=None, critical=None):
+def plot_stability_map(table, markers=None, critical=None):
     """Where the PI loop is stable in the (Kp, Ki) plane, and how well it follows a step.
 
     Parameters
@@ -79,7 +81,7 @@ def stability_map(table, markers=None, critical=None):
     return fig
 
 
-def delay_mismatch(table):
+def plot_delay_mismatch(table):
     """IAE of a set-point step against the error in the delay the controller assumes.
 
     Parameters
@@ -116,7 +118,7 @@ def delay_mismatch(table):
     return fig
 
 
-def stability_limits_vs_delay(table, paper_with_delay=paper.CRITICAL_GAIN_WITH_DELAY,
+def plot_stability_limits_vs_delay(table, paper_with_delay=paper.CRITICAL_GAIN_WITH_DELAY,
                            paper_no_delay=paper.CRITICAL_GAIN_NO_DELAY,
                            paper_delay=paper.DELAY):
     """The stability limit of the loop against the delay, in both conventions.
@@ -124,7 +126,7 @@ def stability_limits_vs_delay(table, paper_with_delay=paper.CRITICAL_GAIN_WITH_D
     Parameters
     ----------
     table : pandas.DataFrame
-        :func:`paperlib.whatif.critical_gain_table`.
+        :func:`paperlib.stability.critical_gain_table`.
     paper_with_delay, paper_no_delay : float
         The paper's limits read off Figs. 6 and 7 (monic locus gain).
     paper_delay : int
@@ -165,7 +167,7 @@ def stability_limits_vs_delay(table, paper_with_delay=paper.CRITICAL_GAIN_WITH_D
     return fig
 
 
-def estimator_bias(summary, coefficient="a1"):
+def plot_estimator_bias(summary, coefficient="a1"):
     """Bias of least squares and extended least squares against the noise level.
 
     Parameters
@@ -204,73 +206,34 @@ def estimator_bias(summary, coefficient="a1"):
     return fig
 
 
-def _case(model, kp, ki, predictor, horizon, true_delay, assumed_delay, gain_error):
-    """One case of :mod:`paperlib.whatif` from the panel's settings."""
-    dm = model.delay if assumed_delay is None else int(assumed_delay)
-    h = dm - 1 if horizon is None else min(int(horizon), dm)
-    return pd.DataFrame([{
-        "true_delay": model.delay if true_delay is None else int(true_delay),
-        "predictor_delay": dm, "horizon": h if predictor else 0, "kp": float(kp),
-        "ki": float(ki), "gain_error": float(gain_error), "pole_error": 0.0, "noise_std": 0.0,
-        "seed": 0, "scheme": "predictor" if predictor else "none"}])
-
-
-def response_and_locus(model, kp, ki, predictor=True, horizon=None, true_delay=None,
-                       assumed_delay=None, gain_error=0.0, t_max=5.0,
-                       duration=paper.STEP_DURATION_S, n_gains=120):
+def plot_response_and_locus(result, t_max=5.0):
     """A set-point step of one loop and its closed-loop poles as Kp sweeps up to beyond the limit.
 
     Parameters
     ----------
-    model : RobotModel
-        The plant (eq. 5 for the paper).
-    kp : float
-        Proportional gain [u per rad].
-    ki : float
-        Integral gain [u per rad per sample].
-    predictor : bool
-        With the predictor of section 5 (else the PI alone).
-    horizon : int, optional
-        Steps predicted (default ``Dm - 1``, the full horizon; clipped to ``Dm``).
-    true_delay : int, optional
-        The plant's delay D [samples] (default the model's).
-    assumed_delay : int, optional
-        The delay Dm of the predictor's model [samples] (default the model's).
-    gain_error : float
-        Relative error of the predictor model's input gains.
+    result : dict
+        :func:`paperlib.whatif.loop_response_and_poles`.
     t_max : float
         End of the time axis [s].
-    duration : float
-        Length of the simulated step [s] (the metrics use all of it).
-    n_gains : int
-        Gains on the traced locus.
 
     Returns
     -------
     matplotlib.figure.Figure
         Left: the heading (true, and what the PI is fed) for a 1 rad step,
         with IAE and overshoot; right: the poles for ``Kp`` from 0 to 1.5
-        times :func:`paperlib.whatif.critical_kp` (colour = ``Kp``), the
-        poles at ``kp`` as red crosses and the unit circle. With the PI
-        alone and ``ki = 0`` this is the root locus of eq. (6) in the
-        loop's convention (``z^-(D-2)``).
+        times the critical gain (colour = ``Kp``), the poles at ``kp`` as red
+        crosses and the unit circle. With the PI alone and ``ki = 0`` this is
+        the root locus of eq. (6) in the loop's convention (``z^-(D-2)``).
     """
-    case = _case(model, kp, ki, predictor, horizon, true_delay, assumed_delay, gain_error)
-    result, traj = wi.simulate_cases(model, case, duration=duration, trajectories=True)
-    row = result.iloc[0]
-    k_c = float(wi.critical_kp(model, case, kp_max=10.0)[0])
-    top = 1.5 * k_c if np.isfinite(k_c) else 3.0 * max(float(kp), 1e-3)
-    gains = np.linspace(0.0, top, int(n_gains))
-    poles = wi.loop_poles(model, case.loc[[0] * gains.size].reset_index(drop=True)
-                          .assign(kp=gains))
-    now = wi.loop_poles(model, case)[0]
-
+    row, k_c, gains = result["metrics"], result["critical_kp"], result["gains"]
+    poles, now, predictor = result["poles"], result["poles_now"], result["predictor"]
+    traj = result
     fig, (ax_t, ax_z) = plt.subplots(1, 2, figsize=(9.0, 3.6),
                                      gridspec_kw={"width_ratios": [1.5, 1.0]})
     t = traj["t"]
     with np.errstate(invalid="ignore"):
-        ax_t.plot(t, np.clip(traj["theta_true"][:, 0], -5, 5), label=r"heading $\theta$")
-        ax_t.plot(t, np.clip(traj["theta_fed"][:, 0], -5, 5), ":",
+        ax_t.plot(t, np.clip(traj["theta_true"], -5, 5), label=r"heading $\theta$")
+        ax_t.plot(t, np.clip(traj["theta_fed"], -5, 5), ":",
                   label="fed to the PI" + (" (prediction)" if predictor else ""))
     ax_t.axhline(paper.STEP_SETPOINT_RAD, color="k", ls="--", lw=0.8)
     ax_t.set_xlim(0.0, t_max)
@@ -299,7 +262,9 @@ def response_and_locus(model, kp, ki, predictor=True, horizon=None, true_delay=N
 
 
 def interactive_panel(model, kp=0.015, ki=0.0, predictor=False, gain_error=0.0):
-    """Sliders for the delays, gains, predictor and model error; redraws :func:`response_and_locus`.
+    """Sliders for the delays, gains, predictor and model error over one loop.
+
+    Redraws :func:`plot_response_and_locus` on every change.
 
     Needs ipywidgets (and a live kernel to react). The controls: the
     plant's delay, the delay the predictor assumes, Kp, Ki, predictor
@@ -340,7 +305,7 @@ def interactive_panel(model, kp=0.015, ki=0.0, predictor=False, gain_error=0.0):
     }
 
     def draw(**settings):
-        fig = response_and_locus(model, **settings)
+        fig = plot_response_and_locus(wi.loop_response_and_poles(model, **settings))
         display(fig)
         plt.close(fig)
 

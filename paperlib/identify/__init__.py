@@ -12,12 +12,15 @@ The order of the paper's section 3:
    single-output ARX builder :func:`arx_regressors`.
 4. :func:`fit_metrics`, :func:`validate` and :func:`residual_correlations`
    judge a model: one-step and free-run fit, residual whiteness and
-   residual-input independence with their 95 % bands.
+   residual-input independence with their 95 % bands;
+   :func:`validation_residuals`, :func:`whiteness_summary` and
+   :func:`prediction_error_vs_horizon` are the same checks as tables.
 """
 
 from .common import INPUT_FACTOR, NA
 from .delay import delay_samples, estimate_delay
 from .least_squares import COND_LIMIT, NOISE_TOL, fit_els, fit_ls
+from .model_checks import prediction_error_vs_horizon, validation_residuals, whiteness_summary
 from .regressors import arx_regressors, line_regressors
 from .sampling import SamplingTimeCheck, sampling_time_check
 from .validation import ResidualCorrelations, fit_metrics, residual_correlations, validate
@@ -36,7 +39,10 @@ __all__ = [
     "fit_ls",
     "fit_metrics",
     "line_regressors",
+    "prediction_error_vs_horizon",
     "residual_correlations",
     "sampling_time_check",
     "validate",
+    "validation_residuals",
+    "whiteness_summary",
 ]

@@ -1,4 +1,4 @@
-"""Scripted experiments on the simulated robot for section 3 of the paper.
+"""Section 3 of the paper on the simulated robot: identification studies.
 
 Each function runs a small, seeded study on :class:`paperlib.robot.VirtualRobot`
 and returns a tidy table; notebooks 02 and 03 print and plot them.
@@ -7,8 +7,6 @@ and returns a tidy table; notebooks 02 and 03 print and plot them.
   at several camera noise levels (Fig. 4).
 * :func:`fast_sampled_record`, :func:`sampling_time_study` - the sampling-time
   rule of the paper's ref. [10] on a fast-sampled, noiseless record.
-* :func:`validation_residuals` - one-step equation errors of a model on a
-  record it never saw, optionally whitened by its fitted noise model.
 * :func:`open_closed_loop_study` - consideration 1 of section 3.1: the bias
   of estimates from closed-loop data.
 * :func:`excitation_study` - considerations 2 and 3: the amplitude of the PRBS
@@ -22,13 +20,19 @@ import numpy as np
 import pandas as pd
 from scipy import signal
 
-from . import paper
-from .checks import COLUMNS
-from .datasets import prbs_identification, step_response
-from .identify import estimate_delay, fit_els, fit_ls, sampling_time_check
-from .model import OUTPUTS, RobotModel
-from .robot import DEFAULT_PARAMS, RobotParams, VirtualRobot
-from .signals import prbs
+from .. import paper
+from ..checks import COLUMNS, check_positive, check_seeds
+from ..datasets import prbs_identification, step_response
+from ..identify import estimate_delay, fit_els, fit_ls, sampling_time_check
+from ..model import OUTPUTS, RobotModel
+from ..robot import DEFAULT_PARAMS, RobotParams, VirtualRobot
+from ..signals import prbs
+
+__all__ = ["ESTIMATORS", "WALL_FREE_SCALE", "acceptance_check", "add_position_noise",
+           "compare_coefficients", "delay_noise_summary", "delay_vs_noise", "disturbance_torque",
+           "excitation_study", "excitation_summary", "fast_sampled_record", "heading_loop",
+           "open_closed_loop_study", "prbs_run", "sampling_time_study", "speed_gain",
+           "turn_gain"]
 
 #: Estimators compared by the studies.
 ESTIMATORS = {"ls": fit_ls, "els": fit_els}
@@ -44,17 +48,6 @@ def _params(params):
     return params
 
 
-def _seeds(seeds):
-    seeds = [int(s) for s in seeds]
-    if not seeds:
-        raise ValueError("seeds is empty; give at least one integer seed, e.g. range(3).")
-    return seeds
-
-
-def _positive(value, name, unit):
-    if not (np.isfinite(value) and value > 0):
-        raise ValueError(f"{name} must be a positive number of {unit}, got {value!r}.")
-    return float(value)
 
 
 # ------------------------------------------------------------------------ measurement noise
@@ -118,8 +111,8 @@ def delay_vs_noise(noise_levels=(0.35, 1.0, 2.0, 4.0), seeds=range(10), params=N
         ``delay`` (``round(dead_time / dt)``, samples).
     """
     params = _params(params)
-    seeds = _seeds(seeds)
-    dt = _positive(dt, "dt", "seconds")
+    seeds = check_seeds(seeds)
+    dt = check_positive(dt, "dt", "seconds")
     rows = []
     for level in noise_levels:
         if not (np.isfinite(level) and level >= 0):
@@ -193,8 +186,8 @@ def fast_sampled_record(dt_fast=0.003, duration=30.0, amplitude=10.0, hold_s=0.0
         backward differences of the pose (NaN in row 0).
     """
     params = _params(params)
-    dt_fast = _positive(dt_fast, "dt_fast", "seconds")
-    duration = _positive(duration, "duration", "seconds")
+    dt_fast = check_positive(dt_fast, "dt_fast", "seconds")
+    duration = check_positive(duration, "duration", "seconds")
     n = int(round(duration / dt_fast))
     hold = max(1, int(round(hold_s / dt_fast)))
     fine = 100.0
@@ -258,72 +251,6 @@ def sampling_time_study(record, signals=("speed", "yaw_rate"), T=paper.DT):
     table["T_max_ms"] = table["tau_m_ms"] / 10
     table["accepts_T"] = (table["T_min_ms"] <= 1000 * T) & (1000 * T <= table["T_max_ms"])
     return checks, table
-
-
-# ------------------------------------------------------------------------------ validation
-def validation_residuals(model, data, whiten=False):
-    """One-step-ahead errors of a model on a record (its equation errors there).
-
-    Parameters
-    ----------
-    model : RobotModel
-    data : pandas.DataFrame
-        The data schema, sampled at ``model.dt``.
-    whiten : bool
-        Filter each line's error by the inverse of its fitted moving-average
-        noise model, ``1 / (1 + c1 q^-1 + ... + cq q^-q)`` (``model.noise``,
-        from :func:`paperlib.identify.fit_els`): the result estimates the white
-        innovations that the ELS noise model claims to leave.
-
-    Returns
-    -------
-    pandas.DataFrame
-        Columns ``x, y, theta`` on the index of ``data``; NaN where the
-        one-step prediction needs more history.
-    """
-    if not isinstance(model, RobotModel):
-        raise ValueError(f"model must be a RobotModel, got {type(model).__name__}.")
-    if whiten and model.noise is None:
-        raise ValueError("whiten=True needs a model with a noise model (fit_els); "
-                         "use whiten=False for an LS model.")
-    predicted = model.predict(data, 1)
-    errors = data[list(OUTPUTS)].astype(float) - predicted[list(OUTPUTS)]
-    if whiten:
-        ok = errors.notna().all(axis=1).to_numpy()
-        for line in OUTPUTS:
-            c = model.noise[line].to_numpy(dtype=float)
-            values = errors[line].to_numpy().copy()
-            values[ok] = signal.lfilter([1.0], np.r_[1.0, c], values[ok])
-            errors[line] = values
-    return errors
-
-
-def whiteness_summary(corr):
-    """The residual tests of :func:`paperlib.identify.residual_correlations` in three numbers.
-
-    Parameters
-    ----------
-    corr : paperlib.identify.ResidualCorrelations
-
-    Returns
-    -------
-    pandas.DataFrame
-        Index the residuals; columns ``auto_lag1`` (autocorrelation at lag 1),
-        ``auto_outside`` (share of lags 1..max outside the 95 % band) and
-        ``cross_outside`` (share of the cross-correlations with every input at
-        lags 1..max, the input leading, outside the band). A white residual
-        independent of the inputs has about 0.05 in both shares. Negative
-        lags are left out: with closed-loop data the input reacts to past
-        residuals there, whatever the model.
-    """
-    auto = corr.auto.iloc[1:]
-    cross = corr.cross.loc[1:]
-    out = pd.DataFrame({"auto_lag1": corr.auto.iloc[1],
-                        "auto_outside": (auto.abs() > corr.band).mean()})
-    share = (cross.abs() > corr.band).mean()
-    out["cross_outside"] = share.groupby(level=0).mean()
-    out.index.name = "residual"
-    return out
 
 
 # ---------------------------------------------------------------------- closed vs open loop
@@ -482,7 +409,7 @@ def open_closed_loop_study(seeds=range(3), n=1000, gain=4.0, dither=5.0, hold=3,
         estimate / reference - 1) and ``a1_error`` (estimate - reference).
     """
     params = _params(params)
-    seeds = _seeds(seeds)
+    seeds = check_seeds(seeds)
     clean = params.with_changes(position_noise_px=0.0, heading_noise_rad=0.0)
     rows = []
     for seed in seeds:
@@ -583,10 +510,10 @@ def excitation_study(amplitudes=(3.0, 10.0, 30.0), seeds=range(2), n=1200, hold=
         (:meth:`RobotParams.steady_speed_px`) [px/sample/unit].
     """
     params = _params(params)
-    seeds = _seeds(seeds)
+    seeds = check_seeds(seeds)
     rows = []
     for amplitude in amplitudes:
-        _positive(amplitude, "amplitude", "command units")
+        check_positive(amplitude, "amplitude", "command units")
         physical = params.steady_speed_px(amplitude) * params.control_period / amplitude
         for seed in seeds:
             for walls in (True, False):

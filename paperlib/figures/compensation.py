@@ -7,6 +7,9 @@ import matplotlib.ticker as mticker
 import numpy as np
 import pandas as pd
 
+__all__ = ["SCHEME_LABEL", "SCHEME_STYLE", "fig10", "plot_response_panels",
+           "plot_settling_vs_gain", "plot_settling_vs_noise"]
+
 #: Marker and colour of each scheme: the paper's triangles (no compensation) and circles
 #: (predictor of eq. 5); squares for the Smith predictor.
 SCHEME_STYLE = {"none": ("^", "C0"), "predictor": ("o", "C3"), "smith": ("s", "C2")}
@@ -27,7 +30,7 @@ def fig10(runs, column="theta", t_max=15.0, zoom=2.0, ylim=(-0.2, 1.2), title=No
     Parameters
     ----------
     runs : mapping
-        ``{scheme: DataFrame}`` of :func:`paperlib.control.closed_loop` results
+        ``{scheme: DataFrame}`` of :func:`paperlib.loops.closed_loop` results
         (columns ``t`` [s], ``setpoint`` and ``column`` [rad]); schemes
         ``"none"``, ``"predictor"``, ``"smith"``.
     column : str
@@ -71,7 +74,7 @@ def fig10(runs, column="theta", t_max=15.0, zoom=2.0, ylim=(-0.2, 1.2), title=No
     return fig
 
 
-def response_panels(panels, setpoint=None, xlim=None, ylim=None, marks=None, ylabel=None):
+def plot_response_panels(panels, setpoint=None, xlim=None, ylim=None, marks=None, ylabel=None):
     """Side-by-side panels of responses: one panel per experiment, one curve per loop.
 
     Parameters
@@ -123,7 +126,7 @@ def response_panels(panels, setpoint=None, xlim=None, ylim=None, marks=None, yla
     return fig
 
 
-def settling_vs_noise(table, band=0.05):
+def plot_settling_vs_noise(table, band=0.05):
     """Median 5 % settling time on the robot against the camera's heading noise, with the range.
 
     Parameters
@@ -163,13 +166,13 @@ def settling_vs_noise(table, band=0.05):
     return fig
 
 
-def settling_vs_gain(table, ratio=2.0, y_max=2.0):
+def plot_settling_vs_gain(table, ratio=2.0, y_max=2.0):
     """Median 5 % settling time on the robot against ``Kp``, one curve per loop and horizon.
 
     Parameters
     ----------
     table : pandas.DataFrame
-        The ``table`` of :func:`paperlib.whatif.robot_gain_sweep` (columns
+        The ``table`` of :func:`paperlib.experiments.robot_gain_sweep` (columns
         ``scheme, horizon, factor, kp, settling_median, settled``).
     ratio : float
         Draws the best median of the uncompensated loop divided by ``ratio``

@@ -1,12 +1,14 @@
-"""The sweeps of paperlib.analysis against the paper's numbers and independent computations."""
+"""Critical gain against delay and prediction error against horizon, against the paper's
+numbers and independent computations."""
 
 import numpy as np
 import pytest
 
 from paperlib import paper
-from paperlib.analysis import critical_gain_vs_delay, prediction_error_vs_horizon
+from paperlib.identify import prediction_error_vs_horizon
 from paperlib.model import PAPER_MODEL
 from paperlib.signals import prbs
+from paperlib.stability import critical_gain_vs_delay
 
 
 def closed_loop_radius(model, delay, extra_delay, gain):

@@ -1,0 +1,198 @@
+"""Section 6 of the paper on the simulated robot: orientation steps of the PI loops.
+
+Each run is a physical simulation of :class:`paperlib.robot.VirtualRobot`
+stepped sample by sample by :func:`paperlib.loops.closed_loop`; it has no
+batch form, so the studies loop over loops and seeds.
+"""
+
+import itertools
+
+import numpy as np
+import pandas as pd
+
+from .. import paper
+from ..controller import SCHEMES
+from ..loops import closed_loop
+from ..metrics import step_metrics_batch
+from ..model import PAPER_MODEL
+from ..robot import VirtualRobot
+from ..tuning import SIMC_INTEGRAL_FACTOR, simc_integral_gain
+
+__all__ = ["best_settling", "robot_gain_sweep", "robot_trials"]
+
+
+def robot_trials(gains, seeds, params=None, setpoint=paper.STEP_SETPOINT_RAD,
+                 duration=paper.STEP_DURATION_S, model=PAPER_MODEL, disturbance=0.0,
+                 disturbance_time=None):
+    """Set-point steps of several loops on the VirtualRobot, each over several camera seeds.
+
+    A loop over loops and seeds: each run is a physical simulation stepped
+    sample by sample (:func:`paperlib.loops.closed_loop` on a fresh
+    :class:`paperlib.robot.VirtualRobot`), which has no batch form.
+
+    Parameters
+    ----------
+    gains : pandas.DataFrame
+        One row per loop: ``scheme``, ``kp`` [u per rad], ``ki`` [u per rad per
+        sample], optional ``horizon`` (ignored for ``"none"``) and ``label``
+        (default the scheme), e.g. the ``best`` rows of :func:`paperlib.tuning.tune_pi_simc`.
+    seeds : sequence of int
+        Camera-noise seeds of the robot.
+    params : paperlib.robot.RobotParams, optional
+        The robot (default ``DEFAULT_PARAMS``).
+    setpoint, duration : float
+        Heading step [rad] and run length [s].
+    model : RobotModel
+        The controller's model (eq. 5 by default).
+    disturbance : float
+        Torque step on the robot [N m] from ``disturbance_time`` [s] on.
+    disturbance_time : float, optional
+        Default half the duration.
+
+    Returns
+    -------
+    metrics : pandas.DataFrame
+        One row per loop and seed: ``label, scheme, seed, kp, ki, horizon`` and
+        the :func:`paperlib.metrics.step_metrics` of the robot's actual heading
+        (``theta_true``; up to the disturbance when there is one).
+    runs : dict
+        ``{(label, seed): closed_loop DataFrame}``.
+    """
+    if not isinstance(gains, pd.DataFrame) or not {"scheme", "kp", "ki"} <= set(gains.columns):
+        raise ValueError("gains must be a DataFrame with columns scheme, kp, ki (and optionally "
+                         "horizon, label), e.g. pd.DataFrame([best_none, best_predictor]).")
+    seeds = [int(s) for s in np.atleast_1d(seeds)]
+    if not seeds:
+        raise ValueError("seeds is empty; give at least one camera seed.")
+    rows, runs = [], {}
+    for _, g in gains.iterrows():
+        scheme = str(g["scheme"])
+        label = str(g["label"]) if "label" in g and pd.notna(g["label"]) else scheme
+        h = g.get("horizon", None)
+        h = None if scheme == "none" or h is None or pd.isna(h) else int(h)
+        for seed in seeds:
+            robot = VirtualRobot(params, seed=seed)
+            df = closed_loop(robot, float(g["kp"]), float(g["ki"]), scheme, horizon=h,
+                             model=model, setpoint=setpoint, duration=duration,
+                                 disturbance=disturbance, disturbance_time=disturbance_time,
+                                 seed=seed)
+            t, y = df["t"].to_numpy(), df["theta_true"].to_numpy()
+            end = np.inf
+            if disturbance:
+                end = duration / 2 if disturbance_time is None else float(disturbance_time)
+            m = step_metrics_batch(t, y[:, None], setpoint, end=end).iloc[0]
+            rows.append({"label": label, "scheme": scheme, "seed": seed, "kp": float(g["kp"]),
+                         "ki": float(g["ki"]), "horizon": h, **m.to_dict()})
+            runs[(label, seed)] = df
+    return pd.DataFrame(rows), runs
+
+
+def robot_gain_sweep(kp_grid, seeds, schemes=("none", "predictor"), horizons=(None,),
+                     factors=(SIMC_INTEGRAL_FACTOR,), params=None, model=PAPER_MODEL,
+                     setpoint=paper.STEP_SETPOINT_RAD, duration=paper.STEP_DURATION_S):
+    """Set-point steps on the VirtualRobot over a grid of PI gains and predictor horizons.
+
+    Every combination of scheme (with each horizon for the compensated
+    schemes), ``Kp`` and SIMC integral factor runs on the robot for every
+    seed (:func:`robot_trials`). Choosing the best row of this table uses the
+    robot's own runs, which a fair tuning rule must not; that makes it a
+    bound: no rule that picks from the same grid can do better on these runs.
+
+    Parameters
+    ----------
+    kp_grid : array_like
+        Proportional gains [u per rad], positive.
+    seeds : sequence of int
+        Camera-noise seeds of the robot.
+    schemes : sequence of str
+        Loops to sweep (``"none"``, ``"predictor"``, ``"smith"``).
+    horizons : sequence of int or None
+        Steps compensated by the predictor and the Smith predictor (None:
+        ``Dm - 1``); a loop without compensation runs once, with horizon 0.
+    factors : sequence of float
+        SIMC integral factors: ``Ki = simc_integral_gain(Kp, gain, factor)``
+        (4 is SIMC; a larger factor is a weaker integral action).
+    params : paperlib.robot.RobotParams, optional
+        The robot (default ``DEFAULT_PARAMS``).
+    model : RobotModel
+        The controller's model (eq. 5 by default).
+    setpoint, duration : float
+        Heading step [rad] and run length [s].
+
+    Returns
+    -------
+    table : pandas.DataFrame
+        One row per loop: ``scheme, horizon, factor, kp, ki``; over the seeds
+        the median and the worst 5 % settling time (``settling_median``,
+        ``settling_max`` [s], ``inf`` when a run has not settled by the end),
+        ``rise_median`` [s], ``overshoot_max`` [%], ``iae_median`` [rad s]
+        and ``settled`` (every seed settled).
+    trials : pandas.DataFrame
+        The per-seed metrics of :func:`robot_trials`.
+    """
+    kp_grid = np.atleast_1d(np.asarray(kp_grid, dtype=float))
+    if kp_grid.size == 0 or not (np.isfinite(kp_grid).all() and (kp_grid > 0).all()):
+        raise ValueError("kp_grid must hold positive, finite gains [u per rad].")
+    factors = [float(f) for f in np.atleast_1d(factors)]
+    bad = sorted(set(schemes) - set(SCHEMES))
+    if bad or not len(schemes):
+        raise ValueError(f"schemes must be some of {list(SCHEMES)}, got {list(schemes)}.")
+    if set(schemes) - {"none"} and not len(horizons):
+        raise ValueError("horizons is empty; give at least one horizon (None for Dm - 1) for "
+                         "the compensated schemes.")
+    default_h = model.delay - 1
+    loops = []
+    for scheme in dict.fromkeys(schemes):
+        hs = [0] if scheme == "none" else sorted({default_h if h is None else int(h)
+                                                  for h in horizons})
+        loops += [(scheme, h) for h in hs]
+    gain = model.theta_gain()
+    rows = [{"scheme": sc, "horizon": h, "factor": f, "kp": kp,
+             "ki": float(simc_integral_gain(kp, gain, f))}
+            for (sc, h), f, kp in itertools.product(loops, factors, kp_grid)]
+    gains = pd.DataFrame(rows)
+    gains["label"] = gains.index.astype(str)         # one robot_trials label per loop
+    trials, _ = robot_trials(gains, seeds, params=params, setpoint=setpoint, duration=duration,
+                             model=model)
+    trials["horizon"] = trials["horizon"].fillna(0).astype(int)
+    by = trials.groupby("label", sort=False)
+    table = gains.set_index("label").assign(
+        settling_median=by["settling_time"].median(), settling_max=by["settling_time"].max(),
+        rise_median=by["rise_time"].median(), overshoot_max=by["overshoot"].max(),
+        iae_median=by["iae"].median())
+    table["settled"] = np.isfinite(table["settling_max"])
+    trials = trials.merge(gains[["label", "factor"]], on="label").drop(columns="label")
+    return table.reset_index(drop=True), trials
+
+
+def best_settling(table):
+    """The loop of each scheme that settles fastest (median) on every seed.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        The ``table`` of :func:`robot_gain_sweep`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per scheme (in the table's order), indexed by ``scheme``: the
+        row with the least ``settling_median`` among those with ``settled``.
+
+    Raises
+    ------
+    ValueError
+        If a scheme has no row that settles on every seed.
+    """
+    needed = {"scheme", "settling_median", "settled"}
+    if not isinstance(table, pd.DataFrame) or not needed <= set(table.columns):
+        raise ValueError(f"table must be the table of robot_gain_sweep (columns {sorted(needed)}).")
+    best = []
+    for scheme, part in table.groupby("scheme", sort=False):
+        ok = part[part["settled"]]
+        if ok.empty:
+            raise ValueError(f"no {scheme!r} loop of the sweep settles on every seed; widen "
+                             "kp_grid towards smaller gains or lengthen the run.")
+        best.append(ok.loc[ok["settling_median"].idxmin()])
+    return pd.DataFrame(best).set_index("scheme")
+
