@@ -16,18 +16,21 @@ The order of the paper's section 3:
    :func:`spr_margin` is the convergence condition of ELS.
 5. :func:`fit_metrics`, :func:`validate`, :func:`residual_correlations` and
    :func:`ljung_box` judge a model: one-step and free-run fit, residual
-   whiteness and residual-input independence with their 95 % bands.
+   whiteness and residual-input independence with their 95 % bands;
+   :func:`validation_residuals`, :func:`whiteness_summary` and
+   :func:`prediction_error_vs_horizon` are the same checks as tables.
 6. :func:`delay_scan` and :func:`structure_scan` choose the delay and the
    structure by information criteria and validation error.
 
 One file per estimator family: ``least_squares`` (LS, ELS), ``iv``, ``pem``;
-``regressors``, ``delay``, ``sampling``, ``validation``, ``selection``.
+``regressors``, ``delay``, ``sampling``, ``validation``, ``model_checks``, ``selection``.
 """
 
 from .common import INPUT_FACTOR, NA
 from .delay import delay_samples, estimate_delay
 from .iv import fit_iv, iv_instruments
 from .least_squares import COND_LIMIT, NOISE_TOL, fit_els, fit_ls, spr_margin
+from .model_checks import prediction_error_vs_horizon, validation_residuals, whiteness_summary
 from .pem import NOISE_MODELS, fit_pem, reflect_into_unit_circle
 from .regressors import arx_regressors, line_regressors
 from .sampling import SamplingTimeCheck, sampling_time_check
@@ -74,9 +77,12 @@ __all__ = [
     "ljung_box",
     "normalised_autocorrelation",
     "reflect_into_unit_circle",
+    "prediction_error_vs_horizon",
     "residual_correlations",
     "sampling_time_check",
     "spr_margin",
     "structure_scan",
     "validate",
+    "validation_residuals",
+    "whiteness_summary",
 ]
