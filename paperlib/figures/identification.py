@@ -137,6 +137,38 @@ def prbs_vs_step_spectra(prbs_signal, step_signal, dt, max_lag=40):
     return fig
 
 
+def prbs_spectrum(frequency, measured, theory, f_3db, f_null):
+    """The power spectrum of a bit-held PRBS: estimate, formula, -3 dB point and first null.
+
+    Parameters
+    ----------
+    frequency : array_like
+        Frequencies [Hz].
+    measured, theory : array_like
+        Power spectral density on ``frequency``, each relative to its value at
+        the lowest frequency (so 1 = 0 dB).
+    f_3db, f_null : float
+        Half-power frequency and first null [Hz], marked.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    f = np.asarray(frequency, dtype=float)
+    fig, ax = plt.subplots(figsize=(6.0, 2.8))
+    ax.plot(f, 10 * np.log10(np.maximum(measured, 1e-12)), color="C0", linewidth=1.0,
+            label="estimate (Welch)")
+    ax.plot(f, 10 * np.log10(np.maximum(theory, 1e-12)), "--", color="C1", label="formula")
+    ax.axhline(-3, color="0.5", linestyle=":", linewidth=0.8)
+    ax.axvline(f_3db, color="C2", linewidth=0.9, label=f"-3 dB at {f_3db:.1f} Hz")
+    ax.axvline(f_null, color="C3", linewidth=0.9, label=f"first null at {f_null:.1f} Hz")
+    ax.set(xlabel="frequency [Hz]", ylabel="power [dB re low frequency]", ylim=(-30, 3),
+           xlim=(0, f.max()), title="PRBS with each bit held 3 samples")
+    ax.legend(loc="lower left", fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
 def sampling_time_plot(checks, T=paper.DT):
     """The sampling-time rule of ref. [10]: autocorrelations, their first minima and the band.
 
@@ -205,7 +237,8 @@ def fig05_prbs_data(data, t_max=30.0):
                          inputs_ylim=(-1.3 * amp, 1.3 * amp))
 
 
-def els_convergence(history, paper_coefficients=None, coefficients=("a1", "b1", "b2")):
+def els_convergence(history, paper_coefficients=None, coefficients=("a1", "b1", "b2"),
+                    margins=None):
     """ELS iteration by iteration: each coefficient of each line against the iteration.
 
     Parameters
@@ -217,13 +250,19 @@ def els_convergence(history, paper_coefficients=None, coefficients=("a1", "b1", 
         Eq. (5) (:data:`paperlib.paper.COEFFICIENTS`), drawn dashed.
     coefficients : sequence of str
         Rows of the grid.
+    margins : pandas.DataFrame, optional
+        The convergence margin ``min Re(1/C) - 1/2`` per iteration and line
+        (:func:`paperlib.identify.spr_margin_history`), drawn as a last row
+        with the zero line: below it the convergence condition fails.
 
     Returns
     -------
     matplotlib.figure.Figure
-        A grid: one row per coefficient, one column per line.
+        A grid: one row per coefficient (and one for the margins), one
+        column per line.
     """
-    fig, axes = plt.subplots(len(coefficients), 3, figsize=(8.5, 1.9 * len(coefficients)),
+    rows_total = len(coefficients) + (margins is not None)
+    fig, axes = plt.subplots(rows_total, 3, figsize=(8.5, 1.9 * rows_total),
                              sharex=True, squeeze=False)
     for i, name in enumerate(coefficients):
         for j, line in enumerate(OUTPUTS):
@@ -237,9 +276,26 @@ def els_convergence(history, paper_coefficients=None, coefficients=("a1", "b1", 
                 ax.set_title(f"{line} line")
             if j == 0:
                 ax.set_ylabel(name)
-            if i == len(coefficients) - 1:
+            if i == rows_total - 1:
                 ax.set_xlabel("iteration (0 = LS)")
             ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    if margins is not None:
+        for j, line in enumerate(OUTPUTS):
+            ax = axes[-1, j]
+            ax.axhline(0.0, color="0.3", linewidth=0.8)
+            ax.plot(margins.index, margins[line], "s-", color="C2", markersize=3,
+                    label=f"last {margins[line].iloc[-1]:+.4f}")
+            later = margins[line].iloc[1:] if len(margins) > 1 else margins[line]
+            low, high = min(float(later.min()), 0.0), max(float(later.max()), 0.0)
+            pad = 0.25 * max(high - low, 1e-3)
+            ax.set_ylim(low - pad, high + pad)      # the first iteration may lie far below
+            if float(margins[line].iloc[0]) < low - pad:
+                ax.annotate(f"iteration {margins.index[0]}: {margins[line].iloc[0]:.2f}",
+                            xy=(0.02, 0.04), xycoords="axes fraction", fontsize=7)
+            ax.set_xlabel("iteration (0 = LS)")
+            ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+            ax.legend(loc="best", fontsize=7)
+        axes[-1, 0].set_ylabel("min Re(1/C) - 1/2")
     axes[0, 0].legend(loc="lower right")
     fig.tight_layout()
     return fig

@@ -13,7 +13,8 @@ The order of the paper's section 3:
 4. :func:`fit_iv` (instrumental variables) and :func:`fit_pem` (the
    prediction-error method, ARMAX or output error) estimate the same
    structure without the bias that measurement noise gives least squares;
-   :func:`spr_margin` is the convergence condition of ELS.
+   :func:`spr_margin` is the convergence condition of ELS
+   (:func:`spr_margin_history`: at every iteration).
 5. :func:`fit_metrics`, :func:`validate`, :func:`residual_correlations` and
    :func:`ljung_box` judge a model: one-step and free-run fit, residual
    whiteness and residual-input independence with their 95 % bands.
@@ -27,7 +28,7 @@ One file per estimator family: ``least_squares`` (LS, ELS), ``iv``, ``pem``;
 from .common import INPUT_FACTOR, NA
 from .delay import delay_samples, estimate_delay
 from .iv import fit_iv, iv_instruments
-from .least_squares import COND_LIMIT, NOISE_TOL, fit_els, fit_ls, spr_margin
+from .least_squares import COND_LIMIT, NOISE_TOL, fit_els, fit_ls, spr_margin, spr_margin_history
 from .pem import NOISE_MODELS, fit_pem, reflect_into_unit_circle
 from .regressors import arx_regressors, line_regressors
 from .sampling import SamplingTimeCheck, sampling_time_check
@@ -77,6 +78,7 @@ __all__ = [
     "residual_correlations",
     "sampling_time_check",
     "spr_margin",
+    "spr_margin_history",
     "structure_scan",
     "validate",
 ]

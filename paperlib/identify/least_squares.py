@@ -14,7 +14,7 @@ NOISE_TOL = 1e-10
 #: Largest condition number accepted for the column-scaled regressors.
 COND_LIMIT = 1e6
 
-__all__ = ["COND_LIMIT", "NOISE_TOL", "fit_els", "fit_ls", "spr_margin"]
+__all__ = ["COND_LIMIT", "NOISE_TOL", "fit_els", "fit_ls", "spr_margin", "spr_margin_history"]
 
 
 class _LineSolver:
@@ -356,3 +356,40 @@ def spr_margin(noise, n_grid=4096):
         i = int(np.argmin(values))
         rows[line] = (float(values[i]), float(omega[i]))
     return pd.DataFrame.from_dict(rows, orient="index", columns=["margin", "omega"])
+
+
+def spr_margin_history(history, n_grid=4096):
+    """The ELS convergence margin of every iteration: :func:`spr_margin` of its ``c1..cq``.
+
+    Parameters
+    ----------
+    history : pandas.DataFrame
+        ``fit_els(...).history`` (columns ``iteration, line, coefficient,
+        value``); the iterations with noise coefficients (1..n) are used.
+    n_grid : int
+        Frequencies on ``[0, pi]`` [rad/sample].
+
+    Returns
+    -------
+    pandas.DataFrame
+        Index ``iteration``; one column per line: ``min Re(1/C) - 1/2`` of
+        the noise model fitted at that iteration (negative: the condition
+        fails).
+    """
+    needed = {"iteration", "line", "coefficient", "value"}
+    if not isinstance(history, pd.DataFrame) or not needed <= set(history.columns):
+        raise ValueError(f"history must be a DataFrame with columns {sorted(needed)} "
+                         "(fit_els(...).history).")
+    noise = history[history["coefficient"].astype(str).str.fullmatch(r"c\d+")]
+    if noise.empty:
+        raise ValueError("history has no noise coefficients c1..cq: fit with iterations >= 1 "
+                         "(iteration 0 is least squares, which has none).")
+    lines = list(dict.fromkeys(noise["line"]))
+    rows = {}
+    for iteration, part in noise.groupby("iteration"):
+        table = part.pivot(index="coefficient", columns="line", values="value")
+        table = table.loc[sorted(table.index, key=lambda name: int(name[1:])), lines]
+        rows[iteration] = spr_margin(table, n_grid=n_grid)["margin"]
+    out = pd.DataFrame(rows).T[lines]
+    out.index.name = "iteration"
+    return out
