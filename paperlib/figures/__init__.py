@@ -24,6 +24,12 @@ from .identification import (
 from .prediction import fig8, fig9, prediction_error
 from .records import field_view, record_panels
 from .system import manoeuvre
+from .validation import (
+    considerations_plot,
+    free_run_comparison,
+    monte_carlo_plot,
+    whiteness_panels,
+)
 from .whatif import (
     delay_mismatch,
     estimator_bias,
@@ -34,6 +40,7 @@ from .whatif import (
 )
 
 __all__ = [
+    "considerations_plot",
     "critical_gain_curve",
     "dead_time_zoom",
     "delay_mismatch",
@@ -48,8 +55,10 @@ __all__ = [
     "fig7",
     "fig8",
     "fig9",
+    "free_run_comparison",
     "interactive_panel",
     "manoeuvre",
+    "monte_carlo_plot",
     "open_closed_loop_plot",
     "prbs_vs_step_spectra",
     "prediction_error",
@@ -66,4 +75,5 @@ __all__ = [
     "stability_limits_vs_delay",
     "stability_map",
     "validation_plot",
+    "whiteness_panels",
 ]

@@ -1,0 +1,158 @@
+"""The estimator studies: validation scores, whiteness tables, the Monte Carlo summaries, the
+input-lag study and the stored study tables (notebook 05)."""
+
+import shutil
+
+import numpy as np
+import pandas as pd
+import pytest
+from conftest import prbs_inputs
+
+from paperlib import estimator_studies as studies
+from paperlib.experiments import speed_gain
+from paperlib.identify import fit_ls, fit_pem, ljung_box
+from paperlib.model import OUTPUTS, PAPER_MODEL
+from paperlib.robot import DEFAULT_PARAMS
+
+
+def _arx_data(n=1500, seed=0, sigma=0.0):
+    """Eq. (5) as an ARX model: white equation noise of ``sigma`` on every line."""
+    u1, u2 = prbs_inputs(n, seed, hold=3)
+    data = PAPER_MODEL.simulate(u1, u2, initial={"x": 240.0, "y": 0.0, "theta": 0.0})
+    if sigma == 0:
+        return data
+    rng = np.random.default_rng(seed)
+    noise = {c: sigma * (0.05 if c == "theta" else 1.0) * rng.standard_normal(n) for c in OUTPUTS}
+    # re-run the recursion with the noise entering every step (ARX), theta first
+    for c in ("theta", "x", "y"):
+        a1, a2, b1, b2 = PAPER_MODEL.coefficients[c]
+        y = data[c].to_numpy().copy()
+        theta = data["theta"].to_numpy()
+        factor = {"x": np.cos, "y": np.sin}.get(c, lambda t: np.ones_like(t))
+        for k in range(9, n):
+            y[k] = (a1 * y[k - 1] + a2 * y[k - 2] + (b1 * u1[k - 8] + b2 * u2[k - 8])
+                    * factor(theta[k - 1]) + noise[c][k])
+        data[c] = y
+    return data
+
+
+def test_a_model_scores_100_percent_on_its_own_noiseless_output():
+    data = _arx_data()
+    scores = studies.validation_scores({"paper": PAPER_MODEL}, data, horizon=10)
+    assert list(scores.columns.get_level_values("score").unique()) == ["one_step", "10_step",
+                                                                      "free_run"]
+    np.testing.assert_allclose(scores.to_numpy(), 100.0, atol=1e-6)
+
+
+def test_a_wrong_model_scores_worse_in_free_run_than_one_step():
+    data = _arx_data()
+    wrong = PAPER_MODEL.with_changes(
+        coefficients=PAPER_MODEL.coefficients.mul([1.0, 1.0, 0.8, 0.8], axis=0))
+    scores = studies.validation_scores({"wrong": wrong}, data).loc["wrong"]
+    assert (scores["free_run"] < scores["one_step"]).all()
+
+
+def test_whiteness_table_accepts_white_residuals_and_counts_the_noise_parameters():
+    data = _arx_data(sigma=0.5, seed=1)
+    val = _arx_data(sigma=0.5, seed=2)
+    models = {"LS": fit_ls(data), "PEM": fit_pem(data)}
+    table = studies.whiteness_table(models, val, lags=20)
+    assert set(table.index) == {("estimation", "LS"), ("estimation", "PEM"),
+                                ("validation raw", "LS"), ("validation raw", "PEM"),
+                                ("validation 1/C", "PEM")}
+    # LS is the right estimator for ARX data: its residuals are white on both records
+    assert (table.loc[("estimation", "LS"), "p"] > 0.01).all()
+    assert (table.loc[("validation raw", "LS"), "p"] > 0.01).all()
+    # the noise parameters of PEM are subtracted from the degrees of freedom
+    assert (table.loc[("estimation", "PEM"), "dof"] == 18).all()
+    expected = ljung_box(models["PEM"].residuals, lags=20, fitted=2)
+    np.testing.assert_allclose(table.loc[("estimation", "PEM"), "Q"].to_numpy(),
+                               expected["statistic"].to_numpy())
+
+
+def test_monte_carlo_summaries_are_the_mean_and_spread_over_seeds():
+    rows = [(seed, "ls", "x", "a1", 1.0 + e, 0.1, 1.0) for seed, e in enumerate([0.1, 0.3])]
+    table = pd.DataFrame(rows, columns=["seed", "method", "line", "coefficient", "value",
+                                        "stderr", "reference"])
+    table["error"] = table["value"] - table["reference"]
+    derived = pd.DataFrame({"seed": [0, 1], "method": ["ls", "ls"], "critical_gain": [0.1, 0.2]})
+    mc = studies.MonteCarlo(table, derived, None, {"critical_gain": 0.15})
+    summary = mc.summary().iloc[0]
+    assert summary["bias"] == pytest.approx(0.2)
+    assert summary["spread"] == pytest.approx(np.std([0.1, 0.3], ddof=1))
+    assert summary["quoted_stderr"] == pytest.approx(0.1)
+    assert summary["seeds"] == 2
+    out = mc.derived_summary()
+    assert out.loc["ls", ("critical_gain", "mean")] == pytest.approx(0.15)
+    assert out.loc["reference", ("critical_gain", "mean")] == pytest.approx(0.15)
+
+
+def test_monte_carlo_records_the_standard_error_each_fit_quotes():
+    mc = studies.estimator_monte_carlo(seeds=[3], methods=("ls",), n=400)
+    record = studies.noise_free_record(n=400)
+    fit = fit_ls(studies.camera_view(record, 3))
+    got = mc.coefficients.set_index(["line", "coefficient"])["stderr"]
+    np.testing.assert_allclose(got.to_numpy(), fit.stderr.unstack().loc[got.index].to_numpy())
+
+
+def test_derived_numbers_of_eq5_give_the_papers_stability_limit():
+    assert studies.derived_numbers(PAPER_MODEL)["critical_gain"] == pytest.approx(0.0728, abs=1e-4)
+
+
+def test_amplitude_study_names_the_noise_free_fits_by_criterion():
+    table = studies.amplitude_study(amplitudes=(10.0,), seeds=[0], methods=("ls",), n=400,
+                                    noise_free_methods=("ls", "pem"))
+    assert set(table["method"]) == {"noise-free", "noise-free-pem", "ls"}
+    record = studies.noise_free_record(n=400, walls=False)
+    row = table.query("method == 'noise-free'").iloc[0]
+    assert row["speed_gain"] == pytest.approx(speed_gain(fit_ls(record).coefficients))
+
+
+def test_the_camera_clock_smears_the_heading_delay():
+    variants = {"robot": {}, "synced, no servo lag": studies.LAG_VARIANTS["both"]}
+    table = studies.input_lag_study(variants, n=400)
+    assert ((table["late_share"] >= 0) & (table["late_share"] <= 1)).all()
+    assert table.loc["robot", "late_share"] > 0.2
+    assert table.loc["synced, no servo lag", "late_share"] < 0.1
+    assert table.loc["robot", "delta_bic"] < 0
+
+
+def test_bad_arguments_are_refused():
+    with pytest.raises(ValueError, match="variants is empty"):
+        studies.input_lag_study({})
+    with pytest.raises(ValueError, match="unknown study"):
+        studies.run_study("nope")
+    with pytest.raises(ValueError, match="models is empty"):
+        studies.validation_scores({}, _arx_data(n=200))
+    with pytest.raises(ValueError, match="models is empty"):
+        studies.whiteness_table({}, _arx_data(n=200))
+    with pytest.raises(ValueError, match="methods must be names"):
+        studies.amplitude_study(noise_free_methods=("bogus",))
+    with pytest.raises(ValueError, match="no_such_parameter"):
+        studies.input_lag_study({"x": {"no_such_parameter": 1.0}}, n=100, params=DEFAULT_PARAMS)
+
+
+def test_stored_tables_are_checked_against_their_checksums(tmp_path):
+    folder = tmp_path / "studies"
+    shutil.copytree(studies.paths.DATA / "studies", folder)
+    tables = studies.load_studies(folder)
+    assert set(tables) == {"monte_carlo_coefficients", "monte_carlo_derived", "amplitude",
+                           "walls", "open_closed_loop", "input_lag"}
+    path = folder / "amplitude.csv"
+    path.write_bytes(path.read_bytes().replace(b"0.", b"1.", 1))
+    with pytest.raises(ValueError, match="sha256"):
+        studies.load_studies(folder)
+    (folder / "studies.json").unlink()
+    with pytest.raises(FileNotFoundError, match="python -m paperlib.estimator_studies"):
+        studies.load_studies(folder)
+
+
+def test_stored_tables_are_what_the_code_gives():
+    assert studies.check_studies() == []
+
+
+def test_stored_studies_hold_enough_seeds():
+    tables = studies.load_studies()
+    assert tables["monte_carlo_coefficients"]["seed"].nunique() >= 30
+    for name in ("amplitude", "walls", "open_closed_loop"):
+        assert tables[name].query("seed >= 0")["seed"].nunique() >= 10
