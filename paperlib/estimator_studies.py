@@ -694,8 +694,9 @@ def check_studies(folder=None):
         else:
             first = {"variants": dict(list(LAG_VARIANTS.items())[:1])}
         for table_name, fresh in run_study(name, **first).items():
-            table = stored[table_name].reset_index()
-            fresh = fresh.reset_index(drop=table_name != "input_lag")
+            table = stored[table_name]
+            table = table.reset_index() if table_name == "input_lag" else table
+            fresh = fresh.reset_index(drop=True)
             if "seed" in fresh:
                 table = table[table["seed"].isin(fresh["seed"].unique())]
             table = table.head(len(fresh)).reset_index(drop=True)

@@ -4,6 +4,7 @@ section 3.1. Each takes computed results and computes nothing."""
 
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.ticker import NullFormatter
 
 from ..model import OUTPUTS
 
@@ -141,7 +142,7 @@ def considerations_plot(loop, amplitude, walls):
         Left: turn-gain error closed against open loop, one dot per seed;
         middle: speed gain against the PRBS amplitude (noise-free fits as
         lines, camera records as mean and spread); right: the largest
-        coefficient shift per record against its collisions.
+        coefficient shift per colliding record against its collisions.
     """
     fig, axes = plt.subplots(1, 3, figsize=(10.0, 3.0))
     ax = axes[0]
@@ -161,8 +162,9 @@ def considerations_plot(loop, amplitude, walls):
     for method in dict.fromkeys(amplitude["method"]):
         g = amplitude[amplitude["method"] == method].groupby("amplitude")["speed_gain"]
         if method.startswith("noise-free"):
-            ax.plot(a, g.mean().loc[a], "-" if method == "noise-free" else "--",
-                    color="0.2" if method == "noise-free" else "0.6", label=method)
+            style = {"noise-free": "-", "noise-free-pem": "--"}.get(method, ":")
+            ax.plot(a, g.mean().loc[a], style, color="0.2" if method == "noise-free" else "0.5",
+                    label=method)
         else:
             ax.errorbar(a, g.mean().loc[a], yerr=g.std().loc[a], fmt="o", color=f"C{k}",
                         capsize=3, markersize=4, label=method.upper())
@@ -170,16 +172,18 @@ def considerations_plot(loop, amplitude, walls):
     ax.set(xscale="log", xlabel="PRBS amplitude [units]", ylabel="x speed gain",
            title="2. amplitude")
     ax.set_xticks(a, [f"{v:g}" for v in a])
+    ax.xaxis.set_minor_formatter(NullFormatter())
     ax.legend(fontsize=7)
     ax = axes[2]
-    worst = walls.assign(size=walls["shift"].abs()).groupby(["method", "seed"]).agg(
+    hit = walls[walls["collisions"] > 0]                # a record without collision: no shift
+    worst = hit.assign(size=hit["shift"].abs()).groupby(["method", "seed"]).agg(
         collisions=("collisions", "first"), shift=("size", "max")).reset_index()
     for k, method in enumerate(dict.fromkeys(worst["method"])):
         part = worst[worst["method"] == method]
         ax.plot(part["collisions"], part["shift"], "os"[k % 2], color=f"C{k}", markersize=4,
                 label=method.upper())
-    ax.set(xlabel="wall collisions in the record", ylabel="largest |shift| [std. errors]",
-           title="3. walls")
+    ax.set(xscale="log", xlabel="wall collisions in the record",
+           ylabel="largest |shift| [std. errors]", title="3. walls (colliding records)")
     ax.legend()
     fig.tight_layout()
     return fig
