@@ -6,11 +6,6 @@ returns a :class:`matplotlib.figure.Figure` from results computed elsewhere
 (no figure computes); :func:`save` writes it to ``figures/`` as PNG.
 Submodules group the figures by paper section; everything public is
 re-exported here.
-
-The names the identification notebooks used before the figures were renamed
-(``fig04_step_response``, ``fig05_prbs_data``, ``record_panels``, ...) remain
-as aliases of the new ones (:data:`FORMER_NAMES` lists them) until those notebooks move
-to the new names.
 """
 
 from .common import save, set_style
@@ -32,6 +27,12 @@ from .identification import (
 from .prediction import fig8, fig9, plot_prediction_error
 from .records import plot_field_view, plot_record_panels
 from .system import plot_manoeuvre
+from .validation import (
+    plot_considerations,
+    plot_free_run_comparison,
+    plot_monte_carlo,
+    plot_whiteness_panels,
+)
 from .whatif import (
     interactive_panel,
     plot_delay_mismatch,
@@ -41,33 +42,7 @@ from .whatif import (
     plot_stability_map,
 )
 
-# Former names used by notebooks 01-03, kept as aliases until those notebooks use the new ones.
-fig04_step_response = fig4
-fig05_prbs_data = fig5
-dead_time_zoom = plot_dead_time_zoom
-els_convergence = plot_els_convergence
-excitation_plot = plot_excitation
-open_closed_loop_plot = plot_open_closed_loop
-prbs_vs_step_spectra = plot_prbs_vs_step_spectra
-residual_tests_plot = plot_residual_tests
-sampling_time_plot = plot_sampling_time
-validation_plot = plot_validation
-record_panels = plot_record_panels
-field_view = plot_field_view
-manoeuvre = plot_manoeuvre
-#: The aliases above: former name -> new name.
-FORMER_NAMES = {
-    "fig04_step_response": "fig4", "fig05_prbs_data": "fig5",
-    "dead_time_zoom": "plot_dead_time_zoom", "els_convergence": "plot_els_convergence",
-    "excitation_plot": "plot_excitation", "open_closed_loop_plot": "plot_open_closed_loop",
-    "prbs_vs_step_spectra": "plot_prbs_vs_step_spectra",
-    "residual_tests_plot": "plot_residual_tests", "sampling_time_plot": "plot_sampling_time",
-    "validation_plot": "plot_validation", "record_panels": "plot_record_panels",
-    "field_view": "plot_field_view", "manoeuvre": "plot_manoeuvre",
-}
-
 __all__ = [
-    "FORMER_NAMES",
     "fig10",
     "fig4",
     "fig5",
@@ -76,6 +51,7 @@ __all__ = [
     "fig8",
     "fig9",
     "interactive_panel",
+    "plot_considerations",
     "plot_critical_gain_curve",
     "plot_dead_time_zoom",
     "plot_delay_mismatch",
@@ -83,11 +59,13 @@ __all__ = [
     "plot_estimator_bias",
     "plot_excitation",
     "plot_field_view",
+    "plot_free_run_comparison",
     "plot_manoeuvre",
+    "plot_monte_carlo",
     "plot_open_closed_loop",
+    "plot_prbs_spectrum",
     "plot_prbs_vs_step_spectra",
     "plot_prediction_error",
-    "plot_prbs_spectrum",
     "plot_record_panels",
     "plot_residual_tests",
     "plot_response_and_locus",
@@ -99,20 +77,7 @@ __all__ = [
     "plot_stability_limits_vs_delay",
     "plot_stability_map",
     "plot_validation",
+    "plot_whiteness_panels",
     "save",
     "set_style",
-    # former names (aliases)
-    "dead_time_zoom",
-    "els_convergence",
-    "excitation_plot",
-    "field_view",
-    "fig04_step_response",
-    "fig05_prbs_data",
-    "manoeuvre",
-    "open_closed_loop_plot",
-    "prbs_vs_step_spectra",
-    "record_panels",
-    "residual_tests_plot",
-    "sampling_time_plot",
-    "validation_plot",
 ]
