@@ -1,0 +1,136 @@
+"""The online predictors (paperlib.observer): the paper's recursion and the observer."""
+
+import numpy as np
+import pytest
+
+from paperlib import PAPER_MODEL
+from paperlib.observer import (
+    ObserverPredictor,
+    RecursivePredictor,
+    camera_noise_std,
+    predict_record,
+    steady_state_gain,
+)
+from paperlib.signals import prbs
+
+
+def _record(n=500, seed=1):
+    u1 = prbs(n, 8, hold=5, seed=seed) + 6
+    u2 = prbs(n, 8, hold=5, seed=seed + 1) + 6
+    return PAPER_MODEL.simulate(u1, u2, initial=dict(x=100, y=100, theta=0.3))
+
+
+@pytest.mark.parametrize("horizon", [1, 4, 7])
+def test_online_recursion_equals_the_batch_predictor_of_section_5(horizon):
+    data = _record()
+    reference = PAPER_MODEL.predict(data, horizon)
+    got = predict_record(RecursivePredictor(), data, horizon)
+    rows = reference["x"].notna()
+    for c in ("x", "y", "theta"):
+        np.testing.assert_array_equal(got.loc[rows, c], reference.loc[rows, c])
+
+
+def test_observer_on_noiseless_data_gives_the_papers_prediction():
+    data = _record()
+    reference = PAPER_MODEL.predict(data, 7)
+    got = predict_record(ObserverPredictor(), data, 7)
+    rows = reference["x"].notna()
+    # x and theta lines have a1 + a2 = 1, so the robot at rest is their exact state: equal
+    for c in ("x", "theta"):
+        np.testing.assert_allclose(got.loc[rows, c], reference.loc[rows, c], atol=1e-9)
+    # the printed y line has a1 + a2 = 0.9998: the state [y0, y0] is slightly wrong at the
+    # start, and the filter's error decays (it converges to the paper's prediction)
+    err = np.abs(got.loc[rows, "y"] - reference.loc[rows, "y"]).to_numpy()
+    assert err[:20].max() > 1e-6
+    assert err[-100:].max() < 1e-3 * err[:20].max()
+
+
+def test_observer_converges_from_a_wrong_start():
+    data = _record(300)
+    observer = ObserverPredictor()
+    z = data[["x", "y", "theta"]].to_numpy()
+    u = data[["u1", "u2"]].to_numpy()
+    observer.reset(z[0] + [20.0, -15.0, 0.5])               # far from the truth
+    errors = []
+    for k in range(1, len(data)):
+        estimate = observer.update(z[k], u[k - 1])[0]
+        errors.append(np.abs(estimate - z[k]))
+    errors = np.array(errors)
+    assert errors[0].min() > 0.01
+    assert errors[-50:].max() < 1e-6
+
+
+def test_observer_attenuates_camera_noise_where_the_papers_predictor_amplifies_it():
+    data = _record(800)
+    noisy = data.copy()
+    rng = np.random.default_rng(0)
+    r = camera_noise_std()
+    noisy["theta"] += r["theta"] * rng.standard_normal(len(data))
+    clean = PAPER_MODEL.predict(data, 7)["theta"]
+    spread = {}
+    for name, p in (("paper", RecursivePredictor()), ("observer", ObserverPredictor())):
+        spread[name] = float(np.nanstd(predict_record(p, noisy, 7)["theta"] - clean))
+    assert spread["paper"] > 2.3 * r["theta"]       # the 2.6x amplification of section 5
+    assert spread["observer"] < 0.6 * spread["paper"]
+
+
+def test_kalman_gain_solves_the_riccati_equation_and_orders_with_the_noise():
+    a1, a2 = PAPER_MODEL.coefficients.loc[["a1", "a2"], "theta"]
+    m = steady_state_gain(a1, a2, 0.02, 0.02)
+    assert 0 < m[0] < 1
+    # more trust in the model (smaller process noise) -> smaller gain
+    assert steady_state_gain(a1, a2, 0.002, 0.02)[0] < m[0] < steady_state_gain(a1, a2, 0.2, 0.02)[0]
+    # python-control's dlqe computes the predictor-form gain L = A M for the same system
+    import control
+    A = np.array([[a1, a2], [1.0, 0.0]])
+    L, _, _ = control.dlqe(A, np.array([[1.0], [0.0]]), np.array([[1.0, 0.0]]),
+                           np.array([[0.02 ** 2]]), np.array([[0.02 ** 2]]))
+    np.testing.assert_allclose(np.asarray(L).ravel(), A @ m, rtol=1e-8)
+
+
+def test_theta_only_predictor_for_the_orientation_loop():
+    data = _record()
+    p = ObserverPredictor(outputs=("theta",), n=1)
+    full = ObserverPredictor()
+    got = predict_record(p, data[["t", "u1", "u2", "x", "y", "theta"]], 7)
+    ref = predict_record(full, data, 7)
+    np.testing.assert_allclose(got["theta"], ref["theta"], atol=1e-12)
+
+
+def test_mixed_batch_equals_separate_predictors():
+    data = _record(200)
+    z = data[["x", "y", "theta"]].to_numpy()
+    u = data[["u1", "u2"]].to_numpy()
+    model12 = PAPER_MODEL.with_changes(delay=12)
+    batch = ObserverPredictor(n=3, delay=[8, 12, 12], filtered=[True, False, True])
+    alone = [ObserverPredictor(), RecursivePredictor(model12), ObserverPredictor(model12)]
+    batch.reset(np.tile(z[0], (3, 1)))
+    for p in alone:
+        p.reset(z[0])
+    for k in range(1, len(data)):
+        batch.update(np.tile(z[k], (3, 1)), u[k - 1])
+        for p in alone:
+            p.update(z[k], u[k - 1])
+        got = batch.predict()
+        for i, p in enumerate(alone):
+            np.testing.assert_allclose(got[i], p.predict()[0], rtol=0, atol=1e-9)
+
+
+def test_bad_inputs_are_refused():
+    with pytest.raises(ValueError, match="horizon"):
+        RecursivePredictor(horizon=0)
+    started = RecursivePredictor()
+    started.reset([100.0, 100.0, 0.0])
+    with pytest.raises(ValueError, match="horizon"):
+        started.predict(0)
+    with pytest.raises(ValueError, match="include 'theta'"):
+        RecursivePredictor(outputs=("x", "y"))
+    with pytest.raises(ValueError, match="before any measurement"):
+        RecursivePredictor().predict()
+    p = RecursivePredictor(n=2)
+    with pytest.raises(ValueError, match="shape"):
+        p.update(np.zeros((3, 3)), (0.0, 0.0))
+    with pytest.raises(ValueError, match="NaN"):
+        p.update(np.full((2, 3), np.nan), (0.0, 0.0))
+    with pytest.raises(ValueError, match="process_std"):
+        steady_state_gain(1.5, -0.5, 0.0, 0.02)
