@@ -7,6 +7,9 @@ Modules: ``paper`` (the paper's numbers), ``model`` (eq. 4 and eq. 5),
 (PI, predictor, Smith predictor), ``whatif`` (batched sweeps), ``datasets``,
 ``analysis`` (critical gain against delay, prediction error against horizon),
 ``experiments`` (scripted experiments on the simulated robot), ``figures`` and ``summary``.
+Beyond the paper: ``fleet`` (several robots stepped together), ``observer`` (online
+predictors: section 5's and an observer), ``position`` (a nonlinear position law),
+``path_following`` (its runs and metrics) and ``motion`` (the poses the animations draw).
 """
 
 import numpy as np
@@ -19,7 +22,8 @@ __all__ = ["PAPER_MODEL", "RobotModel", "paper", "setup", "versions"]
 
 #: Submodules reachable as attributes after ``import paperlib as pl`` (imported on first use).
 SUBMODULES = ("analysis", "checks", "control", "datasets", "experiments", "figures", "identify",
-              "model", "paths", "robot", "rootlocus", "signals", "summary", "whatif")
+              "model", "paths", "robot", "rootlocus", "signals", "summary", "whatif",
+              "fleet", "motion", "observer", "path_following", "position")
 
 
 def __getattr__(name):

@@ -274,8 +274,9 @@ def vortex_avoidance(position, goal_direction, others, influence, strength=1.0):
     others : array_like
         Shape ``(n, m, 2)``: the positions of the robots each one avoids
         (the others of the fleet; its own entry may be NaN to skip it).
-    influence : float
-        Distance below which a neighbour counts [px].
+    influence : float or array_like
+        Distance below which a neighbour counts [px], one for all or one per
+        robot steered (0: no avoidance).
     strength : float
         Weight of the vortex against the unit goal direction.
 
@@ -293,7 +294,9 @@ def vortex_avoidance(position, goal_direction, others, influence, strength=1.0):
     away = position[:, None, :] - np.asarray(others, dtype=float)      # (n, m, 2)
     dist = np.hypot(away[..., 0], away[..., 1])
     with np.errstate(invalid="ignore", divide="ignore"):
-        weight = np.where(dist < influence, strength * (influence / dist - 1.0), 0.0)
+        influence = np.asarray(influence, dtype=float)
+        reach = influence[:, None] if influence.ndim else influence
+        weight = np.where(dist < reach, strength * (reach / dist - 1.0), 0.0)
         weight = np.nan_to_num(weight, nan=0.0, posinf=0.0)
         unit = away / dist[..., None]
     unit = np.nan_to_num(unit)
@@ -329,10 +332,15 @@ class WaypointFollower:
         [px/s along x].
     radius : float
         Acceptance radius of the intermediate waypoints [px].
+    stop_radius : float, optional
+        A robot whose fed pose comes this close to its last waypoint stops
+        there for good [px]; default ``radius / 2``. (At the goal the bearing,
+        and with it the law's heading error, is set by the camera's noise.)
     command_limit : int
         Largest command magnitude [command units].
-    avoid : float, optional
-        Influence distance of :func:`vortex_avoidance` [px]; None: no avoidance.
+    avoid : float or array_like, optional
+        Influence distance of :func:`vortex_avoidance` [px], one for all or
+        one per robot (NaN: that robot does not avoid); None: no avoidance.
         With avoidance a robot also slows down when a neighbour is ahead of
         it (within 45 degrees of its heading) and closer than ``clearance +
         slow_zone``, in proportion to the free distance, and stops
@@ -351,9 +359,9 @@ class WaypointFollower:
     """
 
     def __init__(self, waypoints, n=1, *, model=PAPER_MODEL, params=DEFAULT_PARAMS,
-                 k_rho=2.0, k_alpha=4.0, v_max=100.0, radius=15.0, command_limit=15,
-                 avoid=None, clearance=60.0, slow_zone=30.0, vortex_strength=2.0,
-                 fields=None):
+                 k_rho=2.0, k_alpha=4.0, v_max=100.0, radius=15.0, stop_radius=None,
+                 command_limit=15, avoid=None, clearance=60.0, slow_zone=30.0,
+                 vortex_strength=2.0, fields=None):
         points = np.asarray(waypoints, dtype=float)
         if int(n) != n or n < 1:
             raise ValueError(f"n must be a whole number of robots >= 1, got {n!r}.")
@@ -367,18 +375,27 @@ class WaypointFollower:
             paths = np.broadcast_to(check_waypoints(points, params), (n, *points.shape)).copy()
         if not (np.isfinite(radius) and radius > 0):
             raise ValueError(f"radius must be a positive distance in px, got {radius!r}.")
-        if avoid is not None and not (np.isfinite(avoid) and avoid > 0):
-            raise ValueError(f"avoid must be a positive distance in px or None, got {avoid!r}.")
+        if avoid is not None:
+            avoid = np.broadcast_to(np.asarray(avoid, dtype=float), (n,)).copy()
+            if not ((avoid > 0) | np.isnan(avoid)).all() or np.isinf(avoid).any():
+                raise ValueError(f"avoid must be positive distances in px (NaN: no avoidance) "
+                                 f"or None, got {avoid!r}.")
+            if np.isnan(avoid).all():
+                avoid = None
+        stop_radius = radius / 2 if stop_radius is None else stop_radius
+        if not (np.isfinite(stop_radius) and stop_radius > 0):
+            raise ValueError(f"stop_radius must be a positive distance in px, got {stop_radius!r}.")
+        self.stop_radius = float(stop_radius)
         polar_law(np.zeros((1, 2)), [0.0], [1.0, 0.0], k_rho, k_alpha, v_max)   # checks gains
         self.n = n
         self.paths = paths                                   # image px, (n, w, 2)
         self.aspect = params.px_per_m_x / params.px_per_m_y  # y px -> isotropic px
         self.k_rho, self.k_alpha, self.v_max = float(k_rho), float(k_alpha), float(v_max)
         self.radius = float(radius)
-        self.avoid = None if avoid is None else float(avoid)
-        if avoid is not None and not (0 < clearance < avoid):
-            raise ValueError(f"clearance must lie between 0 and avoid ({avoid} px), got "
-                             f"{clearance!r}.")
+        self.avoid = avoid
+        if avoid is not None and not (0 < clearance < np.nanmin(avoid)):
+            raise ValueError(f"clearance must lie between 0 and avoid ({np.nanmin(avoid)} px), "
+                             f"got {clearance!r}.")
         self.clearance = float(clearance)
         if not (np.isfinite(slow_zone) and slow_zone > 0):
             raise ValueError(f"slow_zone must be a positive distance in px, got {slow_zone!r}.")
@@ -400,6 +417,7 @@ class WaypointFollower:
     def reset(self):
         """Every robot back to its first waypoint."""
         self.target = np.zeros(self.n, dtype=int)
+        self.stopped = np.zeros(self.n, dtype=bool)
 
     @property
     def done(self):
@@ -429,20 +447,23 @@ class WaypointFollower:
         reached = (np.hypot(*(goal - position).T) < self.radius) & (self.target < last)
         self.target = self.target + reached
         goal = self.isotropic(self.paths[rows, self.target])
+        self.stopped |= (self.target == last) & (np.hypot(*(goal - position).T) < self.stop_radius)
         direction = None
         slow = np.ones(self.n)
         if self.avoid is not None and self.n > 1:
             others = np.broadcast_to(position, (self.n, self.n, 2)).copy()
             others[self._strangers] = np.nan
-            direction, _ = vortex_avoidance(position, goal - position, others, self.avoid,
+            influence = np.nan_to_num(self.avoid, nan=0.0)
+            direction, _ = vortex_avoidance(position, goal - position, others, influence,
                                             self.vortex_strength)
             ahead = others - position[:, None, :]
             dist = np.hypot(ahead[..., 0], ahead[..., 1])
             heading = np.stack([np.cos(pose[:, 2]), np.sin(pose[:, 2])], -1)
             front = np.einsum("nmk,nk->nm", ahead, heading) > math.cos(math.pi / 4) * dist
             zone = self.slow_zone
-            free = np.where(front, (dist - self.clearance) / zone, 1.0)
+            free = np.where(front & (influence[:, None] > 0), (dist - self.clearance) / zone, 1.0)
             slow = np.clip(np.nan_to_num(free, nan=1.0), 0.0, 1.0).min(axis=1)
         v, omega, _, _ = polar_law(position, pose[:, 2], goal, self.k_rho, self.k_alpha,
                                    self.v_max, direction=direction)
-        return self.wheels.commands(v * slow, omega)
+        u1, u2 = self.wheels.commands(v * slow, omega)
+        return np.where(self.stopped, 0.0, u1), np.where(self.stopped, 0.0, u2)

@@ -6,6 +6,8 @@ writes it to ``figures/`` as PNG. Submodules group the figures by paper
 section; everything public is re-exported here.
 """
 
+from . import animation
+from .animation import heading_step_filmstrip, heading_step_gif, path_filmstrip, path_gif
 from .common import save, set_style
 from .control import fig10, response_panels, settling_vs_gain, settling_vs_noise
 from .dead_time import critical_gain_curve, fig6, fig7, root_locus
@@ -21,6 +23,7 @@ from .identification import (
     sampling_time_plot,
     validation_plot,
 )
+from .position import plot_paths, plot_swap, plot_sweep
 from .prediction import fig8, fig9, prediction_error
 from .records import field_view, record_panels
 from .system import manoeuvre
@@ -34,6 +37,14 @@ from .whatif import (
 )
 
 __all__ = [
+    "animation",
+    "heading_step_filmstrip",
+    "heading_step_gif",
+    "path_filmstrip",
+    "path_gif",
+    "plot_paths",
+    "plot_swap",
+    "plot_sweep",
     "critical_gain_curve",
     "dead_time_zoom",
     "delay_mismatch",

@@ -1,0 +1,117 @@
+"""The robot in motion: the heading step of Fig. 10 with the true, measured and predicted poses.
+
+:func:`heading_step_motion` runs the orientation loop of section 6 on the
+simulated robot, without and with the predictor, and returns for every
+sample the three poses an animation draws: what the camera reports, where
+the robot really is, and the *ghost*, the pose the eq. (5) predictor
+expects ``h`` samples after the measurement from the commands already sent
+(for the compensated loop, exactly what its PI acts on).
+
+The closed loops come from one call of the package's orientation-loop
+runner, in :func:`_orientation_loop` only.
+"""
+
+import numpy as np
+
+from . import paper
+from .model import PAPER_MODEL
+from .observer import RecursivePredictor, predict_record
+from .robot import DEFAULT_PARAMS, VirtualRobot, quantise_command
+
+__all__ = ["heading_step_gains", "heading_step_motion"]
+
+
+def heading_step_gains(model=PAPER_MODEL, horizon=None, noise_std=None, seeds=range(1000, 1010),
+                       max_overshoot=25.0, max_settling=paper.STEP_DURATION_S / 2, factor=4.0):
+    """PI gains of the heading step, without and with the predictor, by notebook 08's rule.
+
+    The SIMC-line search of :func:`paperlib.whatif.tune_pi_simc` on the model
+    with integer commands and the camera's heading noise (least mean IAE with
+    overshoot <= ``max_overshoot`` and settling within ``max_settling``).
+
+    Returns
+    -------
+    dict
+        ``{"none": (kp, ki), "predictor": (kp, ki)}`` [u per rad, u per rad per sample].
+    """
+    from . import whatif  # the tuning of the orientation loop (section 6)
+
+    horizon = model.delay - 1 if horizon is None else int(horizon)
+    noise = DEFAULT_PARAMS.heading_noise_rad if noise_std is None else float(noise_std)
+    out = {}
+    for scheme in ("none", "predictor"):
+        best, _ = whatif.tune_pi_simc(model, scheme, horizon, factor=factor,
+                                      max_overshoot=max_overshoot, max_settling=max_settling,
+                                      noise_std=noise, seeds=seeds, quantise=True)
+        out[scheme] = (float(best["kp"]), float(best["ki"]))
+    return out
+
+
+def _orientation_loop(robot, kp, ki, scheme, horizon, model, duration, seed):
+    """The orientation loop of section 6 on one robot (the package's runner, called here only)."""
+    from . import control
+
+    return control.closed_loop(robot, kp, ki, scheme, horizon=horizon, model=model,
+                               duration=duration, seed=seed)
+
+
+def heading_step_motion(gains, seed=0, duration=4.0, params=DEFAULT_PARAMS, model=PAPER_MODEL,
+                        horizon=None):
+    """The heading step on the robot, without and with the predictor, with every pose drawn.
+
+    Parameters
+    ----------
+    gains : dict
+        ``{"none": (kp, ki), "predictor": (kp, ki)}`` (:func:`heading_step_gains`).
+    seed : int
+        Camera seed of both runs.
+    duration : float
+        Length of the runs [s] (the set-point step of Fig. 10 starts at 0).
+    params : RobotParams
+    model : RobotModel
+        The predictor's model (eq. 5).
+    horizon : int, optional
+        Steps predicted [samples]; ``d - 1`` when omitted (the PI's horizon).
+
+    Returns
+    -------
+    dict
+        ``scheme -> dict`` with ``t`` [s] and arrays of shape ``(K, 3)``:
+        ``measured``, ``true`` and ``ghost`` (the eq. (5) prediction ``h``
+        samples ahead of the measurement, made at each sample), the
+        ``commands`` ``(K, 2)``, the ``setpoint`` [rad] and ``replay_exact``:
+        True when replaying the recorded commands on the robot reproduced
+        the loop's measurements bit for bit (the true poses come from that
+        replay; the loop records only the true heading).
+    """
+    horizon = model.delay - 1 if horizon is None else int(horizon)
+    out = {}
+    for scheme in ("none", "predictor"):
+        kp, ki = gains[scheme]
+        robot = VirtualRobot(params, seed=seed)
+        loop = _orientation_loop(robot, kp, ki, scheme, None if scheme == "none" else horizon,
+                                 model, duration, seed)
+        u = np.column_stack([quantise_command(loop["u1"].to_numpy(), params),
+                             quantise_command(loop["u2"].to_numpy(), params)])
+        # replay the commands the robot received on an identical robot, recording its pose
+        twin = VirtualRobot(params, seed=seed)
+        z = tuple(twin.reset(seed=seed))
+        measured, true = [], []
+        for k in range(len(loop)):
+            measured.append(z)
+            true.append(twin.true_values())
+            z = twin.step_values(u[k, 0], u[k, 1])
+        measured, true = np.array(measured), np.array(true)
+        record = loop[["t", "x", "y", "theta"]].copy()
+        record["u1"], record["u2"] = u[:, 0], u[:, 1]
+        predicted = predict_record(RecursivePredictor(model, horizon=horizon),
+                                   record[["t", "u1", "u2", "x", "y", "theta"]], horizon)
+        ghost = np.full((len(loop), 3), np.nan)
+        ghost[:len(loop) - horizon] = predicted[["x", "y", "theta"]].to_numpy()[horizon:]
+        out[scheme] = dict(t=loop["t"].to_numpy(), measured=measured, true=true, ghost=ghost,
+                           commands=u, setpoint=float(loop["setpoint"].iloc[0]),
+                           replay_exact=bool(np.array_equal(
+                               measured, loop[["x", "y", "theta"]].to_numpy())
+                               and np.array_equal(true[:, 2], loop["theta_true"].to_numpy())),
+                           kp=kp, ki=ki, horizon=horizon)
+    return out
