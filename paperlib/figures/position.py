@@ -142,7 +142,7 @@ def plot_sweep(summary, metrics, labels=None):
     return fig
 
 
-def plot_swap(panels, goals, field_px, robot_px, view_px=None, every=25, ncols=3):
+def plot_swap(panels, goals, field_px, robot_px, view_px=None, every=40, ncols=3):
     """Several robots swapping places: the trajectories of each field, to scale.
 
     Parameters
