@@ -49,6 +49,7 @@ benchmarks: venv
 	$(BIN)/python benchmarks/bench_identify.py
 	$(BIN)/python benchmarks/bench_whatif.py
 	$(BIN)/python benchmarks/bench_robot.py
+	$(BIN)/python benchmarks/bench_fleet.py
 
 clean:
 	rm -rf figures .pytest_cache .ruff_cache .hypothesis
