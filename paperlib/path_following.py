@@ -22,7 +22,7 @@ import pandas as pd
 
 from .fleet import RobotFleet, footprints_overlap
 from .model import PAPER_MODEL
-from .observer import ObserverPredictor, camera_noise_std
+from .observer import ObserverPredictor, RecursivePredictor, camera_noise_std, predict_record
 from .position import WaypointFollower, wrap_angle
 from .robot import DEFAULT_PARAMS
 
@@ -96,12 +96,26 @@ class PathRuns:
         df.attrs.update(self.cases.iloc[case].to_dict())
         return df
 
-    def poses(self, case):
-        """One case's poses for drawing: ``scheme``, ``t`` and ``true``, ``measured`` and
-        ``ghost`` (the pose the controller acted on) of shape ``(K, 3)``."""
-        return dict(scheme=str(self.cases["scheme"].iloc[case]), t=self.t,
-                    true=self.true[:, case], measured=self.measured[:, case],
-                    ghost=self.fed[:, case])
+    def poses(self, case, model=PAPER_MODEL):
+        """One case's poses for drawing: ``scheme``, ``t`` and arrays ``(K, 3)``.
+
+        ``true`` and ``measured`` as recorded; ``ghost`` the eq. (5) prediction
+        ``d - 1`` samples past the measurement: for a compensated case the pose
+        its controller acted on, for the camera feed the same prediction made
+        afterwards from its record (what the predictor would have fed it).
+        """
+        scheme = str(self.cases["scheme"].iloc[case])
+        ghost = self.fed[:, case]
+        if scheme == "camera":
+            delay = int(self.cases["delay"].iloc[case])
+            h = max(delay - 1, 1)
+            record = self.to_pandas(case)[["t", "u1", "u2", "x", "y", "theta"]]
+            predicted = predict_record(RecursivePredictor(model.with_changes(delay=delay)),
+                                       record, h)[["x", "y", "theta"]].to_numpy()
+            ghost = np.full_like(predicted, np.nan)
+            ghost[:len(ghost) - h] = predicted[h:]
+        return dict(scheme=scheme, t=self.t, true=self.true[:, case],
+                    measured=self.measured[:, case], ghost=ghost)
 
 
 def make_cases(schemes=SCHEMES, delays=(8,), seeds=range(10)):

@@ -79,7 +79,8 @@ def test_kalman_gain_solves_the_riccati_equation_and_orders_with_the_noise():
     m = steady_state_gain(a1, a2, 0.02, 0.02)
     assert 0 < m[0] < 1
     # more trust in the model (smaller process noise) -> smaller gain
-    assert steady_state_gain(a1, a2, 0.002, 0.02)[0] < m[0] < steady_state_gain(a1, a2, 0.2, 0.02)[0]
+    low, high = steady_state_gain(a1, a2, 0.002, 0.02), steady_state_gain(a1, a2, 0.2, 0.02)
+    assert low[0] < m[0] < high[0]
     # python-control's dlqe computes the predictor-form gain L = A M for the same system
     import control
     A = np.array([[a1, a2], [1.0, 0.0]])

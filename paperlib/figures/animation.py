@@ -20,6 +20,10 @@ _POSE_LABELS = {"true": "true pose", "measured": "camera (late, noisy)",
                 "ghost": "predicted (ghost)"}
 
 
+def _legend_handles():
+    return [plt.Rectangle((0, 0), 1, 1, **({"fill": False} | _POSES[k])) for k in _POSES]
+
+
 class _Robots:
     """The three squares of each panel, created once and moved frame by frame."""
 
@@ -74,7 +78,7 @@ def _heading_figure(motion, robot_px, zoom_px):
     trace.set_xlabel("t [s]")
     trace.set_ylabel(r"true $\theta$ [rad]")
     trace.legend(loc="lower right", fontsize=7)
-    handles = [plt.Rectangle((0, 0), 1, 1, **_POSES[k]) for k in _POSES]
+    handles = _legend_handles()
     fig.legend(handles, [_POSE_LABELS[k] for k in _POSES], loc="upper center", ncol=3,
                fontsize=7, frameon=False)
     clock = fig.text(0.02, 0.965, "", fontsize=8)
@@ -157,7 +161,7 @@ def heading_step_filmstrip(motion, robot_px, times, zoom_px=45.0):
             if j == 0:
                 ax.set_ylabel(_HEADING_TITLES.get(s, s).replace(" with", "\nwith")
                               .replace(" without", "\nwithout"), fontsize=7)
-    handles = [plt.Rectangle((0, 0), 1, 1, **_POSES[k]) for k in _POSES]
+    handles = _legend_handles()
     fig.legend(handles, [_POSE_LABELS[k] for k in _POSES], loc="lower center", ncol=3,
                fontsize=7, frameon=False)
     fig.tight_layout(rect=(0, 0.08, 1, 1))
@@ -180,7 +184,7 @@ def _path_figure(panels, waypoints, start, field_px, robot_px, view_px):
         traces.append((trace, source))
         ax.set_title(title, fontsize=8)
     robots = _Robots(axes, list(panels.values()), robot_px)
-    handles = [plt.Rectangle((0, 0), 1, 1, **_POSES[k]) for k in _POSES]
+    handles = _legend_handles()
     fig.legend(handles, [_POSE_LABELS[k] for k in _POSES], loc="lower center", ncol=3,
                fontsize=7, frameon=False)
     t = next(iter(panels.values()))["t"]
@@ -255,7 +259,7 @@ def path_filmstrip(panels, waypoints, start, field_px, robot_px, times, view_px=
                 ax.set_title(f"t = {t[k]:.1f} s", fontsize=8)
             if j == 0:
                 ax.set_ylabel(title, fontsize=7)
-    handles = [plt.Rectangle((0, 0), 1, 1, **_POSES[k]) for k in _POSES]
+    handles = _legend_handles()
     fig.legend(handles, [_POSE_LABELS[k] for k in _POSES], loc="lower center", ncol=3,
                fontsize=7, frameon=False)
     fig.tight_layout(rect=(0, 0.07, 1, 1))
