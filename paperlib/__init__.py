@@ -9,6 +9,9 @@ loops), ``loops`` (the theta plant, closed loops on a model or the robot),
 ``metrics``, ``stability`` (loop poles, critical gains), ``tuning``,
 ``experiments`` (studies on the simulated robot, by paper section),
 ``whatif`` (sweeps beyond the paper), ``datasets``, ``figures`` and ``summary``.
+Beyond the paper: ``fleet`` (several robots stepped together), ``observer`` (online
+predictors: section 5's and an observer), ``position`` (a nonlinear position law),
+``path_following`` (its runs and metrics) and ``motion`` (the poses the animations draw).
 """
 
 import numpy as np
@@ -22,7 +25,8 @@ __all__ = ["PAPER_MODEL", "RobotModel", "paper", "setup", "versions"]
 #: Submodules reachable as attributes after ``import paperlib as pl`` (imported on first use).
 SUBMODULES = ("cases", "checks", "controller", "datasets", "estimator_studies", "experiments",
               "figures", "identify", "loops", "metrics", "model", "paths", "robot", "rootlocus",
-              "signals", "stability", "summary", "tuning", "whatif")
+              "signals", "stability", "summary", "tuning", "whatif",
+              "fleet", "motion", "observer", "path_following", "position")
 
 
 def __getattr__(name):

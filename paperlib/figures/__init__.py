@@ -8,6 +8,12 @@ Submodules group the figures by paper section; everything public is
 re-exported here.
 """
 
+from .animation import (
+    animate_heading_step,
+    animate_path,
+    plot_heading_step_filmstrip,
+    plot_path_filmstrip,
+)
 from .common import save, set_style
 from .compensation import fig10, plot_response_panels, plot_settling_vs_gain, plot_settling_vs_noise
 from .dead_time import fig6, fig7, plot_critical_gain_curve, plot_root_locus
@@ -24,6 +30,7 @@ from .identification import (
     plot_sampling_time,
     plot_validation,
 )
+from .position import plot_paths, plot_swap, plot_sweep
 from .prediction import fig8, fig9, plot_prediction_error
 from .records import plot_field_view, plot_record_panels
 from .system import plot_manoeuvre
@@ -43,6 +50,8 @@ from .whatif import (
 )
 
 __all__ = [
+    "animate_heading_step",
+    "animate_path",
     "fig10",
     "fig4",
     "fig5",
@@ -60,9 +69,12 @@ __all__ = [
     "plot_excitation",
     "plot_field_view",
     "plot_free_run_comparison",
+    "plot_heading_step_filmstrip",
     "plot_manoeuvre",
     "plot_monte_carlo",
     "plot_open_closed_loop",
+    "plot_path_filmstrip",
+    "plot_paths",
     "plot_prbs_spectrum",
     "plot_prbs_vs_step_spectra",
     "plot_prediction_error",
@@ -76,6 +88,8 @@ __all__ = [
     "plot_settling_vs_noise",
     "plot_stability_limits_vs_delay",
     "plot_stability_map",
+    "plot_swap",
+    "plot_sweep",
     "plot_validation",
     "plot_whiteness_panels",
     "save",
