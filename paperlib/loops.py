@@ -288,7 +288,7 @@ def closed_loop(plant, kp, ki, scheme="none", *, horizon=None, model=None, weigh
                 setpoint=paper.STEP_SETPOINT_RAD, duration=paper.STEP_DURATION_S,
                 disturbance=0.0, disturbance_time=None, output_step=0.0,
                 output_step_time=None, command_limits=(paper.COMMAND_MIN, paper.COMMAND_MAX),
-                initial=None, seed=None):
+                initial=None, seed=None, observer=None):
     """Run the orientation loop on a plant: a set-point step and optional disturbances.
 
     Parameters
@@ -328,6 +328,10 @@ def closed_loop(plant, kp, ki, scheme="none", *, horizon=None, model=None, weigh
         Initial pose passed to ``plant.reset``.
     seed : int, optional
         Noise seed passed to ``plant.reset`` (the plant's own when omitted).
+    observer : paperlib.observer.ThetaObserver, optional
+        With ``scheme="predictor"``: the prediction starts from the observer's
+        filtered state instead of the raw measurements (the PI acts on
+        ``observer.predict(horizon)``); ``attrs["scheme"]`` is ``"observer"``.
 
     Returns
     -------
@@ -375,19 +379,28 @@ def closed_loop(plant, kp, ki, scheme="none", *, horizon=None, model=None, weigh
     t = np.arange(n) * dt
     k_dist = _sample_at(disturbance_time, duration, dt)
     k_jump = _sample_at(output_step_time, duration, dt)
-    controller = make_controller(model, kp, ki, scheme, horizon=horizon, weights=weights,
-                                 command_limits=command_limits)
+    if observer is not None and scheme != "predictor":
+        raise ValueError("an observer replaces the predictor's raw start: use it with "
+                         "scheme='predictor'.")
+    controller = make_controller(model, kp, ki, "none" if observer is not None else scheme,
+                                 horizon=horizon, weights=weights, command_limits=command_limits)
+    obs_horizon = None
+    if observer is not None:
+        obs_horizon = model.delay - 1 if horizon is None else int(horizon)
+        observer.reset()
     rec = np.empty((n, 9))
     measurement = tuple(plant.reset(initial=initial, seed=seed)[list(_POSE)])
     with np.errstate(over="ignore", invalid="ignore"):     # an unstable loop may diverge
         _run(plant, controller, rec, measurement, n, setpoint, weights, disturbance, k_dist,
-             output_step, k_jump)
+             output_step, k_jump, observer, obs_horizon)
     df = pd.DataFrame(rec, columns=["theta", "theta_fed", "u", "u1", "u2", "disturbance",
                                     "x", "y", "theta_true"])
     df.insert(0, "setpoint", float(setpoint))
     df.insert(0, "t", t)
-    df.attrs.update(kp=float(kp), ki=float(ki), scheme=scheme,
-                    horizon=int(controller.horizon[0]), delay=int(controller.delay[0]))
+    df.attrs.update(kp=float(kp), ki=float(ki),
+                    scheme="observer" if observer is not None else scheme,
+                    horizon=int(controller.horizon[0]) if observer is None else obs_horizon,
+                    delay=int(controller.delay[0]))
     return df
 
 
@@ -419,13 +432,18 @@ def _plant_calls(plant):
 
 
 def _run(plant, controller, rec, measurement, n, setpoint, weights, disturbance, k_dist,
-         output_step, k_jump):
+         output_step, k_jump, observer=None, obs_horizon=None):
     """The sample loop of :func:`closed_loop` (fills ``rec`` in place)."""
     w1, w2 = weights
     step, true_theta = _plant_calls(plant)
     for k in range(n):
         x, y, theta = measurement
-        u, fed = controller.update(setpoint, theta)
+        if observer is None:
+            u, fed = controller.update(setpoint, theta)
+        else:
+            observer.update(theta)
+            u, fed = controller.update(setpoint, observer.predict(obs_horizon))
+            observer.push(float(u[0]))
         u = float(u[0])
         torque = disturbance if k >= k_dist else 0.0
         rec[k] = (theta, float(fed[0]), u, w1 * u, w2 * u, torque, x, y, true_theta())

@@ -8,6 +8,7 @@ from :func:`characteristic_polynomial` beside its nonlinear runs.
 
 import numpy as np
 import pandas as pd
+from scipy import signal
 
 from .cases import controller_for_cases, make_cases, validate_cases
 from .controller import SCHEMES, default_horizon
@@ -15,7 +16,8 @@ from .model import RobotModel
 from .rootlocus import critical_gain, monic_theta_tf
 
 __all__ = ["characteristic_polynomial", "critical_gain_table", "critical_gain_vs_delay",
-           "critical_kp", "loop_critical_gain", "loop_poles", "spectral_radius"]
+           "critical_kp", "loop_critical_gain", "loop_margins", "loop_poles", "loop_polynomials",
+           "spectral_radius"]
 
 
 def _poly_mul(a, b):
@@ -372,3 +374,178 @@ def critical_gain_table(model, delays):
         "kp_predictor_fixed": critical_kp(model, fixed, kp_max=kp_max),
     })
 
+
+
+# ------------------------------------------------------------------ margins and sensitivity
+def _z_tf(num, den, dt):
+    """``num(z^-1) / den(z^-1)`` (coefficients in ascending powers of z^-1) as a control.tf in z."""
+    import control
+
+    n = max(len(num), len(den))
+    num = np.pad(np.asarray(num, dtype=float), (0, n - len(num)))
+    den = np.pad(np.asarray(den, dtype=float), (0, n - len(den)))
+    return control.tf(num, den, dt)
+
+
+def loop_polynomials(model, kp, ki, scheme="none", *, horizon=None, plant=None):
+    """The loop of one PI and compensator as polynomials in ``z^-1``, broken at the command ``u``.
+
+    With ``C = ((Kp + Ki) - Kp z^-1) / (1 - z^-1)`` the PI, ``P = g z^-D / A``
+    the plant's theta channel and ``M`` what the compensator feeds back per
+    unit of the measured heading, the loop gain is ``L = C (M P + F)``: ``M =
+    1, F = 0`` for the PI alone; ``M = alpha + beta z^-1`` and ``F`` the
+    predictor's input terms (:func:`paperlib.controller.predictor_coefficients`);
+    ``M = 1`` and ``F = g (z^-(Dm-h) - z^-Dm) / Am`` for the Smith predictor.
+
+    Parameters
+    ----------
+    model : RobotModel
+        The controller's model (predictor, Smith predictor, weights).
+    kp, ki : float
+        PI gains [u per rad], [u per rad per sample].
+    scheme : str
+        ``"none"``, ``"predictor"`` or ``"smith"``.
+    horizon : int, optional
+        Steps compensated (default ``Dm - 1``).
+    plant : RobotModel, optional
+        The plant (default ``model``: a perfect model).
+
+    Returns
+    -------
+    dict
+        Arrays in ascending powers of ``z^-1``: ``loop_num``, ``loop_den``
+        (``L``), ``pi_num``, ``pi_den`` (``C``; ``Kp`` alone when ``Ki = 0``),
+        ``meas`` (``M``) and ``inner_den`` (the denominator of ``M P + F``).
+        Modes that cancel (the model's integrator in the Smith branch, the
+        PI's integrator when ``Ki = 0``) are cancelled.
+    """
+    from .controller import channel_terms, predictor_coefficients
+
+    if scheme not in SCHEMES:
+        raise ValueError(f"unknown scheme {scheme!r}; use one of {list(SCHEMES)}.")
+    plant = model if plant is None else plant
+    weights = model.theta_input_weights()
+    a1, a2, g, dm = channel_terms(model, weights)
+    pa1, pa2, pg, pdel = channel_terms(plant, weights)
+    h = int(default_horizon(scheme, dm, np.nan if horizon is None else horizon))
+    A = np.array([1.0, -pa1, -pa2])
+    Am = np.array([1.0, -a1, -a2])
+    plant_num = np.zeros(pdel + 1)
+    plant_num[pdel] = pg
+    if scheme == "predictor":
+        alpha, beta, c = predictor_coefficients(a1, a2, g, dm, h)
+        meas = np.array([alpha[0], beta[0]])
+        f_num, f_den = np.r_[0.0, c[0]], np.array([1.0])
+    elif scheme == "smith":
+        meas = np.array([1.0])
+        f_num = np.zeros(dm + 1)
+        if abs(a1 + a2 - 1.0) < 1e-9:
+            # the model's integrator is shared with (z^-(Dm-h) - z^-Dm): cancel the hidden mode
+            f_num[dm - h:dm] = g
+            f_den = np.array([1.0, a2])
+        else:
+            f_num[dm - h] += g
+            f_num[dm] -= g
+            f_den = Am
+    else:
+        meas, f_num, f_den = np.array([1.0]), np.array([0.0]), np.array([1.0])
+    # M P + F = (meas plant_num f_den + f_num A) / (A f_den)
+    inner_num = _poly_sum(np.convolve(np.convolve(meas, plant_num), f_den), np.convolve(f_num, A))
+    inner_den = np.convolve(A, f_den)
+    if ki == 0:            # a P loop: the velocity form's integrator cancels
+        pi_num, pi_den = np.array([float(kp)]), np.array([1.0])
+    else:
+        pi_num, pi_den = np.array([kp + ki, -kp]), np.array([1.0, -1.0])
+    return {"loop_num": np.convolve(pi_num, inner_num), "loop_den": np.convolve(pi_den, inner_den),
+            "pi_num": pi_num, "pi_den": pi_den, "meas": meas, "inner_den": inner_den}
+
+
+def _poly_sum(a, b):
+    n = max(len(a), len(b))
+    return np.pad(a, (0, n - len(a))) + np.pad(b, (0, n - len(b)))
+
+
+def _spectral_radius_of(poly):
+    poly = np.trim_zeros(np.asarray(poly, dtype=float), "b")
+    return np.abs(np.roots(poly)).max() if len(poly) > 1 else 0.0
+
+
+def loop_margins(model, loops, *, plant=None, max_gain=1e3, max_extra_delay=200, n_noise=4000):
+    """Gain, phase and delay margins, peak sensitivity and noise-to-command gain of PI loops.
+
+    The margins of ``L`` (:func:`loop_polynomials`) by python-control's
+    ``stability_margins`` on the discrete transfer function, beside two exact
+    computations from the characteristic polynomial ``den(L) + k num(L)``:
+    ``gain_margin_exact``, the factor on ``L`` at which a closed-loop pole
+    reaches the unit circle (bisection of the largest root magnitude), and
+    ``delay_margin_exact``, the most whole samples of extra delay the loop
+    stays stable with (a discrete loop can only be delayed by whole samples;
+    ``phase margin / crossover`` is the continuous bound).
+
+    Parameters
+    ----------
+    model : RobotModel
+        The controller's model.
+    loops : pandas.DataFrame
+        One row per loop, indexed by a label, with ``scheme``, ``kp`` [u per
+        rad], ``ki`` [u per rad per sample] and optionally ``horizon``.
+    plant : RobotModel, optional
+        The plant (default ``model``).
+    max_gain : float
+        Largest factor searched for the exact gain margin.
+    max_extra_delay : int
+        Largest extra delay searched [samples].
+    n_noise : int
+        Samples of the impulse responses behind ``noise_to_command``.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per loop: ``gain_margin`` (python-control, a factor),
+        ``gain_margin_exact``, ``phase_margin`` [deg], ``crossover``
+        [rad/sample], ``delay_margin`` [samples, phase margin / crossover],
+        ``delay_margin_exact`` [whole samples], ``peak_sensitivity`` (max
+        ``|S|``, ``S = 1 / (1 + L)``) and ``noise_to_command``: the rms of
+        ``u`` per rms of white camera noise on the heading [u per rad], the
+        2-norm of ``-C M / (1 + L)``.
+    """
+    import control
+
+    from .rootlocus import schur_stable
+
+    rows = {}
+    for label, row in loops.iterrows():
+        h = row.get("horizon", np.nan)
+        p = loop_polynomials(model, float(row["kp"]), float(row["ki"]), str(row["scheme"]),
+                             horizon=None if pd.isna(h) else int(h), plant=plant)
+        num, den = p["loop_num"], p["loop_den"]
+        L = _z_tf(num, den, model.dt)
+        gm, pm, sm, _, wgc, _ = control.stability_margins(L, method="poly")
+        closed = _poly_sum(den, num)
+        if not schur_stable(closed[None, :])[0]:
+            raise ValueError(f"loop {label!r} is unstable; margins are defined for stable loops.")
+
+        def stable_at(k, num=num, den=den):
+            return _spectral_radius_of(_poly_sum(den, k * num)) < 1.0
+
+        lo, hi = 1.0, max_gain
+        if stable_at(hi):
+            gm_exact = np.inf
+        else:
+            for _ in range(60):
+                mid = np.sqrt(lo * hi)
+                lo, hi = (mid, hi) if stable_at(mid) else (lo, mid)
+            gm_exact = np.sqrt(lo * hi)
+        extra = 0
+        while extra < max_extra_delay and _spectral_radius_of(
+                _poly_sum(den, np.r_[np.zeros(extra + 1), num])) < 1.0:
+            extra += 1
+        # noise n on the measured heading -> u = -C M n / (1 + L)
+        t_num = np.convolve(np.convolve(p["pi_num"], p["meas"]), p["inner_den"])
+        impulse = signal.lfilter(t_num, closed, np.r_[1.0, np.zeros(n_noise - 1)])
+        rows[label] = {"gain_margin": float(gm), "gain_margin_exact": float(gm_exact),
+                       "phase_margin": float(pm), "crossover": float(wgc * model.dt),
+                       "delay_margin": float(np.radians(pm) / (wgc * model.dt)),
+                       "delay_margin_exact": int(extra), "peak_sensitivity": float(1.0 / sm),
+                       "noise_to_command": float(np.sqrt(np.sum(impulse ** 2)))}
+    return pd.DataFrame(rows).T

@@ -15,7 +15,8 @@ from .cases import make_cases
 from .loops import simulate_cases
 from .stability import loop_critical_gain
 
-__all__ = ["SIMC_INTEGRAL_FACTOR", "simc_integral_gain", "tune_pi", "tune_pi_simc"]
+__all__ = ["SIMC_INTEGRAL_FACTOR", "integrating_gain", "simc_integral_gain", "tune_pi",
+           "tune_pi_simc"]
 
 
 def _score_grid(model, cases, duration, setpoint, quantise, max_settling, max_overshoot,
@@ -122,23 +123,51 @@ def tune_pi(model, scheme="none", *, horizon=None, kp_grid=None, ki_grid=None,
 SIMC_INTEGRAL_FACTOR = 4.0
 
 
+def integrating_gain(model):
+    """Integrating gain per sample of the theta channel, ``K / (1 + a2)`` [rad per u per sample].
+
+    The theta line ``(1 - a1 z^-1 - a2 z^-2) theta = K z^-d u`` with
+    ``a1 + a2 = 1`` is ``K z^-(d-2) / ((z - 1)(z - p))`` with ``p = -a2``; at
+    low frequency ``(z - p) -> 1 - p``, so the channel is ``K / (1 - p)`` times
+    the integrator ``1 / (z - 1)``: the steady turn rate per unit of ``u``
+    [rad per sample]. Eq. (5): ``2 / (1 - 0.564) = 4.59``.
+
+    Parameters
+    ----------
+    model : RobotModel
+
+    Returns
+    -------
+    float
+    """
+    a2 = float(model.coefficients.loc["a2", "theta"])
+    if not 1 + a2 > 0:
+        raise ValueError(f"the theta line has a2 = {a2}: no stable velocity pole -a2 < 1, so "
+                         "no integrating gain; check the model.")
+    return model.theta_gain() / (1.0 + a2)
+
+
 def simc_integral_gain(kp, gain, factor=SIMC_INTEGRAL_FACTOR):
     """Integral gain of the SIMC PI for an integrating plant, given its proportional gain.
 
     Skogestad's SIMC rule for ``k' e^{-theta s} / s`` sets ``Kp = 1 / (k' (tau_c + theta))``
     and ``Ti = 4 (tau_c + theta)``, so ``Ti = factor / (k' Kp)`` whatever the
-    delay and the closed-loop time ``tau_c``. With the discrete integrator
-    ``k' = gain / T`` and ``Ki = Kp T / Ti`` this is ``Ki = gain Kp^2 / factor``
+    delay and the closed-loop time ``tau_c``. With the integrating gain per
+    sample ``k' T = gain`` and ``Ki = Kp T / Ti`` this is ``Ki = gain Kp^2 / factor``
     (per sample): one relation between the two gains, valid for a loop with
-    or without delay compensation.
+    or without delay compensation. For ``K z^-n / ((z - 1)(z - p))`` the
+    low-frequency form is ``K / (1 - p)`` times an integrator ``1 / (z - 1)``,
+    so ``gain`` is :func:`integrating_gain`, ``K / (1 - p)`` (4.59 for eq. 5),
+    not the channel gain ``K`` (2): taking ``K`` makes the integral time
+    ``4.59 / 2 = 2.29`` times longer than SIMC's.
 
     Parameters
     ----------
     kp : array_like
         Proportional gain [u per rad].
     gain : float
-        Channel gain of the plant, ``RobotModel.theta_gain()`` [rad per u per sample
-        of the integrator; 2 for eq. 5].
+        Integrating gain of the plant per sample, :func:`integrating_gain`
+        [rad per u per sample; 4.59 for eq. 5].
     factor : float
         ``Ti`` in units of ``1 / (k' Kp)`` (SIMC: 4).
 
@@ -150,7 +179,8 @@ def simc_integral_gain(kp, gain, factor=SIMC_INTEGRAL_FACTOR):
     if not (np.isfinite(factor) and factor > 0):
         raise ValueError(f"factor must be a positive number (SIMC uses 4), got {factor!r}.")
     if not (np.isfinite(gain) and gain > 0):
-        raise ValueError(f"gain must be the plant's positive channel gain, got {gain!r}.")
+        raise ValueError(f"gain must be the plant's positive integrating gain (integrating_gain"
+                         f"(model)), got {gain!r}.")
     return gain * np.asarray(kp, dtype=float) ** 2 / factor
 
 
@@ -215,7 +245,7 @@ def tune_pi_simc(model, scheme="none", *, horizon=None, kp_grid=None,
         raise ValueError("kp_grid must hold positive, finite gains [u per rad].")
     kp = np.repeat(kp_grid, len(seeds))
     cases = make_cases(model, horizon=np.nan if horizon is None else int(horizon), kp=kp,
-                       ki=simc_integral_gain(kp, model.theta_gain(), factor),
+                       ki=simc_integral_gain(kp, integrating_gain(model), factor),
                        noise_std=float(noise_std), seed=np.tile(seeds, kp_grid.size),
                        scheme=scheme)
     h = int(cases["horizon"].iloc[0])

@@ -97,3 +97,36 @@ def test_prediction_error_rejects_bad_horizons_and_short_records():
         prediction_error_vs_horizon(PAPER_MODEL, data, [0, 3])
     with pytest.raises(ValueError, match="longer record"):
         prediction_error_vs_horizon(PAPER_MODEL, data, [25])
+
+
+def test_loop_margins_exact_and_python_control():
+    import pandas as pd
+
+    from paperlib import cases, loops, stability
+
+    loops_table = pd.DataFrame({"scheme": ["none", "none", "predictor", "smith"],
+                                "kp": [0.02, 0.0084, 0.0152, 0.0538],
+                                "ki": [0.0, 3e-5, 1e-4, 0.0014]},
+                               index=["P", "PI", "predictor", "smith"])
+    m = stability.loop_margins(PAPER_MODEL, loops_table)
+    # a P loop: the exact gain margin is the root-locus limit over Kp, python-control agrees
+    k_c = stability.loop_critical_gain(PAPER_MODEL)
+    assert m.loc["P", "gain_margin_exact"] == pytest.approx(k_c / 0.02, rel=1e-6)
+    assert m.loc["P", "gain_margin"] == pytest.approx(k_c / 0.02, rel=1e-6)
+    assert m.loc["PI", "gain_margin"] == pytest.approx(m.loc["PI", "gain_margin_exact"], rel=1e-6)
+    # the exact delay margin: n extra samples stable, n + 1 not (P loop: the root locus)
+    n = int(m.loc["P", "delay_margin_exact"])
+    d = PAPER_MODEL.delay
+    assert stability.loop_critical_gain(PAPER_MODEL.with_changes(delay=d + n)) > 0.02
+    assert stability.loop_critical_gain(PAPER_MODEL.with_changes(delay=d + n + 1)) < 0.02
+    assert (m["delay_margin_exact"] <= m["delay_margin"] + 1e-9).all()
+    assert (m["delay_margin"] < m["delay_margin_exact"] + 1).all()
+    # noise-to-command gain against a long noisy run (linear loop, no quantisation)
+    c = cases.make_cases(PAPER_MODEL, kp=loops_table["kp"].to_numpy(),
+                         ki=loops_table["ki"].to_numpy(),
+                         scheme=loops_table["scheme"].to_numpy(), noise_std=0.02, seed=3)
+    run = loops.simulate_cases(PAPER_MODEL, c, duration=400.0, record=True)
+    late = run.t > 50.0
+    rms = run.u[late].std(axis=0) / 0.02
+    np.testing.assert_allclose(rms, m["noise_to_command"].to_numpy(), rtol=0.1)
+    assert m.loc["predictor", "noise_to_command"] > m.loc["PI", "noise_to_command"]

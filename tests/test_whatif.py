@@ -120,7 +120,7 @@ def test_tune_pi_same_rule_and_predictor_faster():
 def test_simc_integral_gain_is_the_simc_integral_time():
     kp = np.array([0.01, 0.1])
     ki = tuning.simc_integral_gain(kp, 2.0)
-    # Ti = 4 / (k' Kp) with k' = K / T, and Ki = Kp T / Ti
+    # Ti = 4 / (k' Kp) with k' = gain / T, and Ki = Kp T / Ti
     dt = PAPER_MODEL.dt
     ti = 4.0 / ((2.0 / dt) * kp)
     np.testing.assert_allclose(ki, kp * dt / ti, rtol=1e-12)
@@ -131,11 +131,23 @@ def test_simc_integral_gain_is_the_simc_integral_time():
         tuning.simc_integral_gain(kp, -2.0)
 
 
+def test_integrating_gain_is_the_low_frequency_gain_of_the_channel():
+    """K / (1 - p): the steady turn rate per unit u, from a simulated ramp of eq. (5)."""
+    k_int = tuning.integrating_gain(PAPER_MODEL)
+    assert k_int == pytest.approx(2.0 / (1 - 0.564), rel=1e-12)
+    assert round(k_int, 2) == 4.59
+    w1, w2 = PAPER_MODEL.theta_input_weights()
+    u = np.full(400, 0.01)
+    theta = PAPER_MODEL.simulate(w1 * u, w2 * u)["theta"].to_numpy()
+    assert np.diff(theta)[-1] == pytest.approx(k_int * 0.01, rel=1e-9)
+
+
 def test_tune_pi_simc_rule_and_its_grid():
     best_plain, grid_plain = tuning.tune_pi_simc(PAPER_MODEL, "none")
     best_pred, grid_pred = tuning.tune_pi_simc(PAPER_MODEL, "predictor", horizon=7)
     for best, grid in ((best_plain, grid_plain), (best_pred, grid_pred)):
-        np.testing.assert_allclose(grid["ki"], tuning.simc_integral_gain(grid["kp"], 2.0))
+        np.testing.assert_allclose(grid["ki"], tuning.simc_integral_gain(
+            grid["kp"], tuning.integrating_gain(PAPER_MODEL)))
         ok = grid[grid["admissible"]]
         assert best["iae"] == ok["iae"].min()
         assert best["overshoot"] <= 25.0 and best["settling_time"] <= 7.5
@@ -148,7 +160,8 @@ def test_tune_pi_simc_rule_and_its_grid():
     best, grid = tuning.tune_pi_simc(PAPER_MODEL, "predictor", kp_grid=[0.02, 0.04],
                                  noise_std=0.01, seeds=(3, 4), quantise=True)
     cases = pd.DataFrame({"true_delay": 8, "predictor_delay": 8, "horizon": 7, "kp": 0.04,
-                          "ki": tuning.simc_integral_gain(0.04, 2.0), "gain_error": 0.0,
+                          "ki": tuning.simc_integral_gain(0.04, tuning.integrating_gain(
+                              PAPER_MODEL)), "gain_error": 0.0,
                           "pole_error": 0.0, "noise_std": 0.01, "seed": [3, 4],
                           "scheme": "predictor"})
     runs = loops.simulate_cases(PAPER_MODEL, cases, quantise=True).metrics
@@ -328,8 +341,9 @@ def test_robot_gain_sweep_is_robot_trials_over_the_grid():
     assert set(table.loc[table.scheme == "none", "horizon"]) == {0}
     assert set(table.loc[table.scheme == "predictor", "horizon"]) == {3, 7}
     pairs = zip(table["kp"], table["factor"], strict=True)
+    k_int = tuning.integrating_gain(PAPER_MODEL)
     np.testing.assert_allclose(table["ki"],
-                               [tuning.simc_integral_gain(k, 2.0, f) for k, f in pairs])
+                               [tuning.simc_integral_gain(k, k_int, f) for k, f in pairs])
     # one row recomputed from robot_trials directly
     row = table[(table.scheme == "predictor") & (table.horizon == 3) & (table.factor == 64.0)
                 & (table.kp == 0.02)].iloc[0]

@@ -13,17 +13,18 @@ import pandas as pd
 from .. import paper
 from ..controller import SCHEMES
 from ..loops import closed_loop
-from ..metrics import step_metrics_batch
+from ..metrics import command_variance, step_metrics_batch
 from ..model import PAPER_MODEL
+from ..observer import ThetaObserver
 from ..robot import VirtualRobot
-from ..tuning import SIMC_INTEGRAL_FACTOR, simc_integral_gain
+from ..tuning import SIMC_INTEGRAL_FACTOR, integrating_gain, simc_integral_gain
 
 __all__ = ["best_settling", "robot_gain_sweep", "robot_trials"]
 
 
 def robot_trials(gains, seeds, params=None, setpoint=paper.STEP_SETPOINT_RAD,
                  duration=paper.STEP_DURATION_S, model=PAPER_MODEL, disturbance=0.0,
-                 disturbance_time=None):
+                 disturbance_time=None, *, process_std=0.002):
     """Set-point steps of several loops on the VirtualRobot, each over several camera seeds.
 
     A loop over loops and seeds: each run is a physical simulation stepped
@@ -33,9 +34,12 @@ def robot_trials(gains, seeds, params=None, setpoint=paper.STEP_SETPOINT_RAD,
     Parameters
     ----------
     gains : pandas.DataFrame
-        One row per loop: ``scheme``, ``kp`` [u per rad], ``ki`` [u per rad per
-        sample], optional ``horizon`` (ignored for ``"none"``) and ``label``
-        (default the scheme), e.g. the ``best`` rows of :func:`paperlib.tuning.tune_pi_simc`.
+        One row per loop: ``scheme`` (``"none"``, ``"predictor"``, ``"smith"``
+        or ``"observer"``: the predictor started from a
+        :class:`paperlib.observer.ThetaObserver`), ``kp`` [u per rad], ``ki``
+        [u per rad per sample], optional ``horizon`` (ignored for ``"none"``)
+        and ``label`` (default the scheme), e.g. the ``best`` rows of
+        :func:`paperlib.tuning.tune_pi_simc`.
     seeds : sequence of int
         Camera-noise seeds of the robot.
     params : paperlib.robot.RobotParams, optional
@@ -48,13 +52,18 @@ def robot_trials(gains, seeds, params=None, setpoint=paper.STEP_SETPOINT_RAD,
         Torque step on the robot [N m] from ``disturbance_time`` [s] on.
     disturbance_time : float, optional
         Default half the duration.
+    process_std : float
+        Unknown push per sample of the observer's model [rad] (``"observer"``
+        loops; its measurement noise is the robot's ``heading_noise_rad``).
 
     Returns
     -------
     metrics : pandas.DataFrame
-        One row per loop and seed: ``label, scheme, seed, kp, ki, horizon`` and
+        One row per loop and seed: ``label, scheme, seed, kp, ki, horizon``,
         the :func:`paperlib.metrics.step_metrics` of the robot's actual heading
-        (``theta_true``; up to the disturbance when there is one).
+        (``theta_true``; up to the disturbance when there is one) and
+        ``command_variance`` [u^2], the variance of ``u`` from a third of the
+        run on (:func:`paperlib.metrics.command_variance`).
     runs : dict
         ``{(label, seed): closed_loop DataFrame}``.
     """
@@ -72,17 +81,24 @@ def robot_trials(gains, seeds, params=None, setpoint=paper.STEP_SETPOINT_RAD,
         h = None if scheme == "none" or h is None or pd.isna(h) else int(h)
         for seed in seeds:
             robot = VirtualRobot(params, seed=seed)
-            df = closed_loop(robot, float(g["kp"]), float(g["ki"]), scheme, horizon=h,
+            observer = None
+            if scheme == "observer":
+                observer = ThetaObserver(model, measurement_std=robot.params.heading_noise_rad,
+                                         process_std=process_std)
+            df = closed_loop(robot, float(g["kp"]), float(g["ki"]),
+                             "predictor" if observer is not None else scheme, horizon=h,
                              model=model, setpoint=setpoint, duration=duration,
-                                 disturbance=disturbance, disturbance_time=disturbance_time,
-                                 seed=seed)
+                             disturbance=disturbance, disturbance_time=disturbance_time,
+                             seed=seed, observer=observer)
             t, y = df["t"].to_numpy(), df["theta_true"].to_numpy()
             end = np.inf
             if disturbance:
                 end = duration / 2 if disturbance_time is None else float(disturbance_time)
             m = step_metrics_batch(t, y[:, None], setpoint, end=end).iloc[0]
             rows.append({"label": label, "scheme": scheme, "seed": seed, "kp": float(g["kp"]),
-                         "ki": float(g["ki"]), "horizon": h, **m.to_dict()})
+                         "ki": float(g["ki"]), "horizon": h, **m.to_dict(),
+                         "command_variance": float(command_variance(
+                             t, df["u"].to_numpy(), start=duration / 3)[0])})
             runs[(label, seed)] = df
     return pd.DataFrame(rows), runs
 
@@ -110,7 +126,7 @@ def robot_gain_sweep(kp_grid, seeds, schemes=("none", "predictor"), horizons=(No
         Steps compensated by the predictor and the Smith predictor (None:
         ``Dm - 1``); a loop without compensation runs once, with horizon 0.
     factors : sequence of float
-        SIMC integral factors: ``Ki = simc_integral_gain(Kp, gain, factor)``
+        SIMC integral factors: ``Ki = simc_integral_gain(Kp, integrating_gain(model), factor)``
         (4 is SIMC; a larger factor is a weaker integral action).
     params : paperlib.robot.RobotParams, optional
         The robot (default ``DEFAULT_PARAMS``).
@@ -146,7 +162,7 @@ def robot_gain_sweep(kp_grid, seeds, schemes=("none", "predictor"), horizons=(No
         hs = [0] if scheme == "none" else sorted({default_h if h is None else int(h)
                                                   for h in horizons})
         loops += [(scheme, h) for h in hs]
-    gain = model.theta_gain()
+    gain = integrating_gain(model)
     rows = [{"scheme": sc, "horizon": h, "factor": f, "kp": kp,
              "ki": float(simc_integral_gain(kp, gain, f))}
             for (sc, h), f, kp in itertools.product(loops, factors, kp_grid)]
