@@ -28,18 +28,20 @@ then computes ``u_k`` from the prediction.
   it trades a little lag for much less noise.
 
 Both serve a position loop (``outputs=("x", "y", "theta")``) and the
-orientation loop alone (``outputs=("theta",)``).
+orientation loop alone (``outputs=("theta",)``); :class:`ThetaObserver` is the
+same filter written for the single-signal orientation loop of section 6.
 """
 
 import numpy as np
 import scipy.linalg
 
 from .checks import validate_data
+from .controller import InputHistory, channel_terms
 from .model import OUTPUTS, PAPER_MODEL, RobotModel
 from .robot import DEFAULT_PARAMS
 
-__all__ = ["ObserverPredictor", "RecursivePredictor", "camera_noise_std", "equation_noise_std",
-           "noise_gain", "predict_record", "steady_state_gain"]
+__all__ = ["ObserverPredictor", "RecursivePredictor", "ThetaObserver", "camera_noise_std",
+           "equation_noise_std", "noise_gain", "predict_record", "steady_state_gain"]
 
 
 def camera_noise_std(params=DEFAULT_PARAMS):
@@ -486,3 +488,71 @@ def noise_gain(predictor, horizon=None, samples=4000, seed=0):
     skip = 200                                     # let the filter forget its start
     return {c: float(np.std(pred[c].to_numpy()[skip:]) / np.std(data[c].to_numpy()[skip:]))
             for c in predictor.outputs}
+
+
+class ThetaObserver:
+    """Steady-state Kalman filter of the theta line, one sample at a time, in the signal ``u``.
+
+    The orientation loop of section 6 drives the heading with the single signal
+    ``u`` of eq. (6); this is :class:`ObserverPredictor` with ``outputs=("theta",)``
+    written for that loop (one case, the input ``u`` instead of the wheel pair),
+    with the same gain :func:`steady_state_gain`. :func:`paperlib.loops.closed_loop`
+    takes it as ``observer=``.
+
+    Parameters
+    ----------
+    model : RobotModel
+        The controller's model (eq. 5): its theta line and delay ``D``.
+    measurement_std : float
+        Camera noise on the heading [rad] (0.02 for the robot's camera).
+    process_std : float
+        Unknown push per sample [rad]; smaller trusts the model more.
+
+    Notes
+    -----
+    Call :meth:`update` with each measurement, then :meth:`push` with the
+    command sent at that sample. :meth:`predict` gives the ``h``-step
+    prediction from the filtered state.
+    """
+
+    def __init__(self, model, measurement_std=0.02, process_std=0.002):
+        if not isinstance(model, RobotModel):
+            raise ValueError(f"model must be a RobotModel, got {type(model).__name__}.")
+        self.a1, self.a2, self.gain, self.delay = channel_terms(model)
+        self.kalman_gain = steady_state_gain(self.a1, self.a2, process_std, measurement_std)
+        self.reset()
+
+    def reset(self, theta=None):
+        """Forget the past; the first :meth:`update` starts the state at its measurement."""
+        self._x = None if theta is None else np.array([float(theta), float(theta)])
+        self._inputs = InputHistory(self.delay, 1)
+
+    def update(self, measurement):
+        """Correct the state with ``theta_k`` measured; return the filtered ``theta_k`` [rad]."""
+        y = float(measurement)
+        if self._x is None:
+            self._x = np.array([y, y])
+        else:
+            u = float(self._inputs.lag(self.delay)[0])         # the command acting now
+            prior = np.array([self.a1 * self._x[0] + self.a2 * self._x[1] + self.gain * u,
+                              self._x[0]])
+            self._x = prior + self.kalman_gain * (y - prior[0])
+        return float(self._x[0])
+
+    @property
+    def state(self):
+        """The filtered ``(theta_k, theta_{k-1})`` [rad]."""
+        return tuple(self._x)
+
+    def push(self, u):
+        """Record the command ``u_k`` sent at this sample [u]."""
+        self._inputs.push(np.array([float(u)]))
+
+    def predict(self, horizon):
+        """The ``horizon``-step prediction from the filtered state with the inputs already sent."""
+        t1, t2 = self._x
+        for j in range(1, int(horizon) + 1):
+            lag = self.delay - j
+            u = float(self._inputs.lag(lag)[0]) if lag >= 1 else float(self._inputs.lag(1)[0])
+            t1, t2 = self.a1 * t1 + self.a2 * t2 + self.gain * u, t1
+        return t1
