@@ -18,13 +18,14 @@ from .loops import closed_loop
 from .model import PAPER_MODEL
 from .observer import RecursivePredictor, predict_record
 from .robot import DEFAULT_PARAMS, VirtualRobot, quantise_command
-from .tuning import tune_pi_simc
+from .tuning import SIMC_INTEGRAL_FACTOR, tune_pi_simc
 
 __all__ = ["heading_step_gains", "heading_step_motion"]
 
 
 def heading_step_gains(model=PAPER_MODEL, horizon=None, noise_std=None, seeds=range(1000, 1010),
-                       max_overshoot=25.0, max_settling=paper.STEP_DURATION_S / 2, factor=4.0):
+                       max_overshoot=25.0, max_settling=paper.STEP_DURATION_S / 2,
+                       factor=SIMC_INTEGRAL_FACTOR):
     """PI gains of the heading step, without and with the predictor, by notebook 08's rule.
 
     The SIMC-line search of :func:`paperlib.tuning.tune_pi_simc` on the model
