@@ -12,10 +12,22 @@ import time
 from pathlib import Path
 
 import nbformat
+from jupyter_client.kernelspec import KernelSpecManager
 from nbclient import NotebookClient
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = ROOT / "notebooks"
+
+
+def stored_kernelspec(name="python3"):
+    """The kernelspec a notebook stores: the one `make venv` installs, as JupyterLab writes it.
+
+    JupyterLab replaces a stored kernelspec that differs from the kernel it starts
+    (e.g. "Python 3" for "Python 3 (ipykernel)") and so marks an untouched notebook
+    modified; storing exactly this keeps it clean.
+    """
+    spec = KernelSpecManager().get_kernel_spec(name)
+    return {"display_name": spec.display_name, "language": spec.language, "name": name}
 
 
 def execute(path, in_place):
@@ -28,6 +40,7 @@ def execute(path, in_place):
     seconds = time.perf_counter() - start
     if in_place:
         nb.metadata.pop("widgets", None)
+        nb.metadata.kernelspec = stored_kernelspec()
         nbformat.write(nb, path)
     return seconds
 

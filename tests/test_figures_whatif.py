@@ -78,3 +78,16 @@ def test_interactive_panel_has_the_controls(capsys):
     assert names == ["plant delay D", "assumed delay Dm", "horizon", "Kp [u/rad]",
                      "Ki [u/rad/sample]", "predictor", "model gain error"]
     assert sliders[0].value == PAPER_MODEL.delay and sliders[3].value == pytest.approx(0.02)
+
+
+def test_interactive_panel_stores_a_picture_for_pages_without_a_kernel(capsys):
+    pytest.importorskip("ipywidgets")
+    import base64
+
+    from paperlib.figures.picture_box import RUN_TO_MOVE
+
+    bundle = figures.interactive_panel(PAPER_MODEL, kp=0.02)._repr_mimebundle_()
+    assert "application/vnd.jupyter.widget-view+json" in bundle   # a live kernel: the widget
+    png = base64.b64decode(bundle["image/png"])                    # no kernel: the picture
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) < 150_000
+    assert bundle["text/plain"] == RUN_TO_MOVE and "VBox" not in bundle["text/plain"]

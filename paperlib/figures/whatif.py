@@ -318,11 +318,15 @@ def interactive_panel(model, kp=0.015, ki=0.0, predictor=False, gain_error=0.0):
 
     Returns
     -------
-    ipywidgets.VBox
-        The controls above the figure.
+    paperlib.figures.picture_box.PictureBox
+        The controls above the figure (an ``ipywidgets.VBox``). Its display
+        data also hold a static picture of the panel at the initial settings,
+        which a page without a live kernel shows instead of the sliders.
     """
     import ipywidgets as w
     from IPython.display import display
+
+    from .picture_box import RUN_TO_MOVE, PictureBox
 
     d = model.delay
     style = {"description_width": "initial"}
@@ -348,4 +352,16 @@ def interactive_panel(model, kp=0.015, ki=0.0, predictor=False, gain_error=0.0):
     rows = [w.HBox([controls["true_delay"], controls["assumed_delay"], controls["horizon"]]),
             w.HBox([controls["kp"], controls["ki"]]),
             w.HBox([controls["predictor"], controls["gain_error"]])]
-    return w.VBox([*rows, out])
+
+    def picture():
+        settings = {name: c.value for name, c in controls.items()}
+        fig = response_and_locus(model, **settings)
+        shown = (f"D = {settings['true_delay']}, Dm = {settings['assumed_delay']}, "
+                 f"horizon {settings['horizon']}, Kp = {settings['kp']:.4f}, "
+                 f"Ki = {settings['ki']:.4f}, predictor {'on' if settings['predictor'] else 'off'}"
+                 f", gain error {settings['gain_error']:+.2f}")
+        fig.suptitle(f"{RUN_TO_MOVE}\n(at {shown})", fontsize=9)
+        fig.subplots_adjust(top=0.78)
+        return fig
+
+    return PictureBox([*rows, out], picture)
