@@ -6,6 +6,7 @@ the file browser and saves them all, the second runs the what-if notebook alread
 
 import difflib
 import json
+import platform
 import time
 
 import pytest
@@ -58,6 +59,20 @@ def _saved(path, stamp, timeout=60):
     raise AssertionError(f"JupyterLab did not save {path.name} within {timeout} s")
 
 
+def _as_saved_by(data, python_version):
+    """The bytes JupyterLab should write back: the same, unless the kernel's Python differs.
+
+    A notebook stores the version of the Python that executed it (``language_info``); a
+    kernel of another version (``make PYTHON=python3.13``) rewrites that one field, and
+    nothing else.
+    """
+    nb = json.loads(data)
+    if nb["metadata"]["language_info"]["version"] == python_version:
+        return data, False
+    nb["metadata"]["language_info"]["version"] = python_version
+    return (json.dumps(nb, indent=1, sort_keys=True, ensure_ascii=False) + "\n").encode(), True
+
+
 def test_open_and_save_leaves_every_notebook_unchanged(lab, lab_page):
     page = lab_page
     paths = sorted(lab.root.glob("[0-9][0-9]_*.ipynb"))
@@ -69,16 +84,19 @@ def test_open_and_save_leaves_every_notebook_unchanged(lab, lab_page):
     for path in paths:                 # every kernel up; the frontend has its language_info
         lab.kernel_idle(path.name)
     page.wait_for_timeout(2000)
-    dirty = [p.name for p in paths if "jp-mod-dirty" in _tab(page, p.name).get_attribute("class")]
+    expected = {p: _as_saved_by(before[p][0], platform.python_version()) for p in paths}
+    dirty = [p.name for p in paths if "jp-mod-dirty" in _tab(page, p.name).get_attribute("class")
+             and not expected[p][1]]
     assert not dirty, f"marked modified on opening, before any change: {dirty}"
 
     _menu(page, "File", "Save All")
     for path in paths:
         data, stamp = before[path]
         after = _saved(path, stamp)
-        diff = "".join(difflib.unified_diff(data.decode().splitlines(True),
+        want = expected[path][0]
+        diff = "".join(difflib.unified_diff(want.decode().splitlines(True),
                                             after.decode().splitlines(True), n=1))
-        assert after == data, f"saving {path.name} unchanged rewrote it:\n{diff[:3000]}"
+        assert after == want, f"saving {path.name} unchanged rewrote it:\n{diff[:3000]}"
 
 
 def _figure_src(cell):
