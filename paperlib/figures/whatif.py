@@ -320,7 +320,7 @@ def interactive_panel(model, kp=0.015, ki=0.0, predictor=False, gain_error=0.0):
 
     def picture():
         settings = {name: c.value for name, c in controls.items()}
-        fig = response_and_locus(model, **settings)
+        fig = plot_response_and_locus(wi.loop_response_and_poles(model, **settings))
         shown = (f"D = {settings['true_delay']}, Dm = {settings['assumed_delay']}, "
                  f"horizon {settings['horizon']}, Kp = {settings['kp']:.4f}, "
                  f"Ki = {settings['ki']:.4f}, predictor {'on' if settings['predictor'] else 'off'}"
