@@ -23,8 +23,11 @@ def prbs(n, amplitude, hold=1, seed=0):
     hold : int
         Samples each bit is held (the clock period of the PRBS, in samples).
     seed : int
-        Seed of the register's initial state (two seeds give two different,
-        equally white, sequences).
+        Seed of the register's initial state. All seeds give the *same*
+        maximum-length sequence, started at a different point: two seeds give
+        circularly shifted copies of one another (their cross-correlation is 1
+        at one lag and about ``-1/period`` elsewhere), not independent signals.
+        Check the shift before using two of them as "independent" inputs.
 
     Returns
     -------

@@ -4,7 +4,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from paperlib import datasets, figures, paper
+from paperlib import PAPER_MODEL, datasets, figures, paper
 from paperlib.identify import fit_els, spr_margin, spr_margin_history
 
 
@@ -23,6 +23,12 @@ def test_each_iteration_has_the_margin_of_its_own_noise_model(els):
     third = h[(h["iteration"] == 3) & h["coefficient"].isin(["c1", "c2"])]
     table = third.pivot(index="coefficient", columns="line", values="value")
     np.testing.assert_allclose(margins.loc[3, "theta"], spr_margin(table).loc["theta", "margin"])
+
+
+def test_the_model_itself_may_be_passed(els):
+    pd.testing.assert_frame_equal(spr_margin_history(els), spr_margin_history(els.history))
+    with pytest.raises(ValueError, match="no iteration history"):
+        spr_margin_history(PAPER_MODEL)
 
 
 def test_margin_of_a_first_order_model_is_positive_when_invertible():

@@ -188,16 +188,16 @@ def test_larger_prbs_amplitude_gives_more_collisions_and_lower_gains_with_walls(
 
 
 # ------------------------------------------------------------------------------ reporting
-def test_compare_and_acceptance_against_eq5():
+def test_compare_and_calibration_check_against_eq5():
     table = experiments.compare_coefficients({"paper_model": PAPER_MODEL})
     np.testing.assert_allclose(table["paper_model"], table["paper"])
     assert table["paper_model_se"].isna().all()
-    check = experiments.acceptance_check(PAPER_MODEL)
+    check = experiments.calibration_check(PAPER_MODEL)
     assert check["ok"].all() and (check["difference"] == 0).all()
     shifted = PAPER_MODEL.coefficients.copy()
     shifted.loc["a1", "x"] += 0.06
     shifted.loc["b2", "theta"] *= 1.3
-    check = experiments.acceptance_check(PAPER_MODEL.with_changes(coefficients=shifted))
+    check = experiments.calibration_check(PAPER_MODEL.with_changes(coefficients=shifted))
     failed = set(check.index[~check["ok"]])
     assert failed == {("x", "a1"), ("theta", "b2")}
     with pytest.raises(ValueError, match="models is empty"):
@@ -206,8 +206,8 @@ def test_compare_and_acceptance_against_eq5():
         experiments.compare_coefficients({"bad": 1.0})
 
 
-def test_els_meets_the_acceptance_on_shipped_data_and_ls_does_not():
+def test_els_meets_the_calibration_target_on_shipped_data_and_ls_does_not():
     data = datasets.load("prbs_identification")
-    assert experiments.acceptance_check(fit_els(data))["ok"].all()
-    ls = experiments.acceptance_check(fit_ls(data))
+    assert experiments.calibration_check(fit_els(data))["ok"].all()
+    ls = experiments.calibration_check(fit_ls(data))
     assert not ls.loc[("x", "a1"), "ok"]

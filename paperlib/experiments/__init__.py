@@ -14,7 +14,7 @@ from ..identify.model_checks import validation_residuals, whiteness_summary
 from .identification import (
     ESTIMATORS,
     WALL_FREE_SCALE,
-    acceptance_check,
+    calibration_check,
     add_position_noise,
     compare_coefficients,
     delay_noise_summary,
@@ -35,7 +35,7 @@ from .orientation import best_settling, robot_gain_sweep, robot_trials
 __all__ = [
     "ESTIMATORS",
     "WALL_FREE_SCALE",
-    "acceptance_check",
+    "calibration_check",
     "add_position_noise",
     "best_settling",
     "compare_coefficients",

@@ -28,7 +28,7 @@ from ..model import OUTPUTS, RobotModel
 from ..robot import DEFAULT_PARAMS, RobotParams, VirtualRobot
 from ..signals import prbs
 
-__all__ = ["ESTIMATORS", "WALL_FREE_SCALE", "acceptance_check", "add_position_noise",
+__all__ = ["ESTIMATORS", "WALL_FREE_SCALE", "calibration_check", "add_position_noise",
            "compare_coefficients", "delay_noise_summary", "delay_vs_noise", "disturbance_torque",
            "excitation_study", "excitation_summary", "fast_sampled_record", "heading_loop",
            "open_closed_loop_study", "prbs_run", "sampling_time_study", "speed_gain",
@@ -582,7 +582,7 @@ def compare_coefficients(models, reference=None):
     return table
 
 
-def acceptance_check(model, reference=None, a_tol=0.05, b_rel=0.25):
+def calibration_check(model, reference=None, a_tol=0.05, b_rel=0.25):
     """Is a fit close to eq. (5)? ``a1, a2`` within ``a_tol``, ``b1, b2`` within ``b_rel``.
 
     Parameters

@@ -363,9 +363,10 @@ def spr_margin_history(history, n_grid=4096):
 
     Parameters
     ----------
-    history : pandas.DataFrame
+    history : pandas.DataFrame or RobotModel
         ``fit_els(...).history`` (columns ``iteration, line, coefficient,
-        value``); the iterations with noise coefficients (1..n) are used.
+        value``), or the fitted model itself (its ``.history`` is used); the
+        iterations with noise coefficients (1..n) are used.
     n_grid : int
         Frequencies on ``[0, pi]`` [rad/sample].
 
@@ -377,6 +378,11 @@ def spr_margin_history(history, n_grid=4096):
         fails).
     """
     needed = {"iteration", "line", "coefficient", "value"}
+    if not isinstance(history, pd.DataFrame) and hasattr(history, "history"):
+        if history.history is None:
+            raise ValueError("this model keeps no iteration history: pass a model from "
+                             "fit_els(...) (or its .history).")
+        history = history.history                    # a fitted model: use its iterations
     if not isinstance(history, pd.DataFrame) or not needed <= set(history.columns):
         raise ValueError(f"history must be a DataFrame with columns {sorted(needed)} "
                          "(fit_els(...).history).")
