@@ -14,8 +14,8 @@ from ..identify.model_checks import validation_residuals, whiteness_summary
 from .identification import (
     ESTIMATORS,
     WALL_FREE_SCALE,
-    calibration_check,
     add_position_noise,
+    calibration_check,
     compare_coefficients,
     delay_noise_summary,
     delay_vs_noise,
