@@ -14,8 +14,8 @@ from ..identify.model_checks import validation_residuals, whiteness_summary
 from .identification import (
     ESTIMATORS,
     WALL_FREE_SCALE,
-    acceptance_check,
     add_position_noise,
+    calibration_check,
     compare_coefficients,
     delay_noise_summary,
     delay_vs_noise,
@@ -35,7 +35,7 @@ from .orientation import best_settling, robot_gain_sweep, robot_trials
 __all__ = [
     "ESTIMATORS",
     "WALL_FREE_SCALE",
-    "acceptance_check",
+    "calibration_check",
     "add_position_noise",
     "best_settling",
     "compare_coefficients",
