@@ -39,11 +39,17 @@ def test_one_parameters_cell_after_the_setup_cell(path):
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
 def test_ends_with_exercises_and_ignored_versions(path):
     cells = _cells(path)
-    assert _source(cells[-1]).startswith("# NBVAL_IGNORE_OUTPUT")
+    assert "nbval-ignore-output" in cells[-1]["metadata"].get("tags", [])
     assert "pl.versions()" in _source(cells[-1])
     exercises = [c for c in cells if c["cell_type"] == "markdown" and "Exercises" in _source(c)]
     assert exercises, "an Exercises section"
     assert _source(exercises[-1]).count("<details>") >= 2
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+def test_test_markers_are_cell_tags_not_code_the_reader_sees(path):
+    for cell in _cells(path):
+        assert "NBVAL" not in _source(cell), f"an nbval marker in the code: {_source(cell)[:60]}"
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
