@@ -11,6 +11,7 @@ import pandas as pd
 from scipy import signal
 
 from .cases import controller_for_cases, make_cases, validate_cases
+from .checks import check_whole_numbers
 from .controller import SCHEMES, default_horizon
 from .model import RobotModel
 from .rootlocus import critical_gain, monic_theta_tf
@@ -265,17 +266,6 @@ def loop_critical_gain(model, scheme="none", horizon=None):
 
 
 
-def _whole_numbers(values, name, minimum):
-    """``values`` as a 1-D int array of whole numbers >= ``minimum``, or a ValueError."""
-    array = np.atleast_1d(np.asarray(values, dtype=float))
-    if array.ndim != 1 or array.size == 0:
-        raise ValueError(f"{name} must be a non-empty 1-D sequence of whole numbers, "
-                         f"e.g. range({minimum}, 16).")
-    if not np.isfinite(array).all() or (array != np.round(array)).any() or (array < minimum).any():
-        raise ValueError(f"{name} must hold whole numbers >= {minimum}, got {array.tolist()}; "
-                         f"give samples as integers, e.g. range({minimum}, 16).")
-    return array.astype(int)
-
 
 def critical_gain_vs_delay(model, delays, extra_delay=0):
     """Stability limit of the orientation loop of eq. (6) against the delay.
@@ -319,7 +309,7 @@ def critical_gain_vs_delay(model, delays, extra_delay=0):
     >>> critical_gain_vs_delay(PAPER_MODEL, [8], extra_delay=1).round(4).to_dict("records")
     [{'delay': 8, 'dead_time': 7, 'critical_gain': 0.0728, 'controller_gain': 0.0364}]
     """
-    delays = _whole_numbers(delays, "delays", 1)
+    delays = check_whole_numbers(delays, "delays", 1)
     if int(extra_delay) != extra_delay or extra_delay < 0:
         raise ValueError(f"extra_delay must be a whole number of samples >= 0, got "
                          f"{extra_delay!r}; use 0 for the model alone, 1 for the paper's eq. (6).")

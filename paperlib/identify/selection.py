@@ -134,14 +134,19 @@ def delay_scan(data, delays, method="ls", validation=None, horizon=10):
 
 
 # ------------------------------------------------------------------ general ARX lines
+def _factor(clean, line):
+    """``f_k`` of eq. (4) on every sample: ``cos(theta_{k-1})``, ``sin(theta_{k-1})`` or 1."""
+    f = np.ones(len(clean))
+    if line != "theta":
+        f[1:] = _input_factor(line, clean["theta"].to_numpy()[:-1])
+    return f
+
+
 def _arx_columns(clean, line, na, nb, delay):
     """Regressors of ``y_k = sum a_i y_{k-i} + sum_j (b1j u1_{k-d-j} + b2j u2_{k-d-j}) f_k``."""
     y = clean[line].to_numpy()
-    theta = clean["theta"].to_numpy()
     n = len(y)
-    f = np.ones(n)
-    if line != "theta":
-        f[1:] = _input_factor(line, theta[:-1])
+    f = _factor(clean, line)
     first = max(na, delay + nb - 1)
     k = np.arange(first, n)
     cols = [y[k - i] for i in range(1, na + 1)]
@@ -213,11 +218,8 @@ def arx_line_predict(coefficients, data, line, na, nb, delay, horizon):
     clean = validate_data(data)
     horizon = check_count(horizon, "horizon", 1)
     y = clean[line].to_numpy()
-    theta = clean["theta"].to_numpy()
     n = len(y)
-    f = np.ones(n)
-    if line != "theta":
-        f[1:] = _input_factor(line, theta[:-1])
+    f = _factor(clean, line)
     beta = np.asarray(coefficients, dtype=float)
     a, b = beta[:na], beta[na:].reshape(nb, 2)
     u = clean[["u1", "u2"]].to_numpy()
