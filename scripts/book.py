@@ -117,6 +117,24 @@ def _yaml(data):
     return json.dumps(data, indent=1) + "\n"
 
 
+#: A markdown link to a file of the git-ignored figures/ folder (the notebooks link their GIFs).
+FIGURES_LINK = re.compile(r"\[([^\]]*)\]\(\.\./figures/([^)\s]+)\)")
+
+
+def chapter(path):
+    """A notebook as the book shows it: links into figures/ become the file's name.
+
+    ``figures/`` is written by ``make reproduce`` and not committed, so the
+    book, built from a clone, cannot link there; the page names the file instead.
+    """
+    nb = json.loads(path.read_text())
+    for cell in nb["cells"]:
+        if cell["cell_type"] == "markdown":
+            text = FIGURES_LINK.sub(r"`figures/\2` (written by `make reproduce`)", _source(cell))
+            cell["source"] = text.splitlines(keepends=True)
+    return json.dumps(nb, indent=1, ensure_ascii=False) + "\n"
+
+
 def assemble(paths):
     """Lay out ``build/book/src``: front page, chapters, summary, errata, table of contents."""
     shutil.rmtree(SOURCE, ignore_errors=True)
@@ -124,7 +142,7 @@ def assemble(paths):
     shutil.copy(ROOT / "README.md", SOURCE / "index.md")
     shutil.copy(ROOT / "ERRATA.md", SOURCE / "ERRATA.md")
     for path in paths:
-        shutil.copy(path, SOURCE / "notebooks" / path.name)
+        (SOURCE / "notebooks" / path.name).write_text(chapter(path))
     (SOURCE / "summary.md").write_text(summary_page(paths))
     (SOURCE / "_toc.yml").write_text(_yaml(table_of_contents(paths)))
 

@@ -125,3 +125,13 @@ def test_book_summary_page_holds_every_stored_table():
         assert f"(notebooks/{path.stem}.ipynb)" in page
     assert page.count("<table") == sum(book.stored_summary(p) is not None for p in NOTEBOOKS)
     assert page.count("<table") >= 1
+
+
+def test_book_chapters_name_the_uncommitted_figures_instead_of_linking_them():
+    # figures/ is written by make reproduce and not committed: a clone's book cannot link there
+    book = _script("book")
+    for path in NOTEBOOKS:
+        chapter = book.chapter(path)
+        assert "](../figures/" not in chapter
+        if "](../figures/" in path.read_text():
+            assert "(written by `make reproduce`)" in chapter
