@@ -33,7 +33,7 @@ from collections import deque
 
 import numpy as np
 
-from .robot import DEFAULT_PARAMS, RobotParams
+from .robot import DEFAULT_PARAMS, RobotParams, set_step_constants
 
 __all__ = ["RobotFleet", "footprint_corners", "footprints_overlap", "pairwise_clearance"]
 
@@ -96,24 +96,8 @@ class RobotFleet:
         self.params = params
         self.seeds = seeds
         self.dt = params.control_period
+        set_step_constants(self, params)
         p = params
-        h = p.integration_step
-        self._h = h
-        self._period_ticks = p._ticks(p.control_period, "control_period")
-        self._frame_ticks = p._ticks(1.0 / p.frame_rate, "1/frame_rate")
-        self._phase_ticks = p._ticks(p.frame_phase, "frame_phase")
-        self._camera_ticks = p._ticks(p.camera_latency, "camera_latency")
-        self._link_ticks = (p._ticks(p.network_latency, "network_latency")
-                            + p._ticks(p.transmitter_latency, "transmitter_latency"))
-        self._servo_decay = math.exp(-h / p.servo_time_constant)
-        self._lin_damping = 2 * p.motor_damping + p.viscous_friction
-        self._lin_decay = math.exp(-h * self._lin_damping / p.mass)
-        self._ang_damping = p.motor_damping * p.wheel_base ** 2 / 2 + p.angular_viscous_friction
-        self._ang_decay = math.exp(-h * self._ang_damping / p.inertia)
-        self._rim_per_unit = p.wheel_radius * p.servo_speed_per_unit
-        self._width_m = p.field_width_px / p.px_per_m_x
-        self._height_m = p.field_height_px / p.px_per_m_y
-        self._max_half_extent = 0.5 * p.size * math.sqrt(2) * (1 + 1e-9)
         self._turn_arm = p.motor_damping * p.wheel_base / 2
         self._robots = np.arange(self.n)
         self._drive_gain = p.motor_damping

@@ -63,13 +63,7 @@ def step_metrics_batch(t, y, setpoint, end=None, *, band=SETTLING_BAND):
         inf gets NaN rise time, overshoot and final error and ``inf`` settling
         time and IAE. The step is measured from ``y[0]``.
     """
-    t = np.asarray(t, dtype=float)
-    y = np.asarray(y, dtype=float)
-    if y.ndim == 1:
-        y = y[:, None]
-    if t.ndim != 1 or y.ndim != 2 or y.shape[0] != t.size or t.size < 2:
-        raise ValueError(f"t must be 1-D with one time per row of y (at least two); got t "
-                         f"{t.shape}, y {y.shape}.")
+    t, y = _columns(t, y)
     dt = float(np.median(np.diff(t)))
     if not dt > 0:
         raise ValueError("t must increase.")

@@ -64,7 +64,8 @@ import pandas as pd
 from . import paper
 from .checks import COLUMNS
 
-__all__ = ["DEFAULT_PARAMS", "POSE", "RobotParams", "VirtualRobot", "quantise_command"]
+__all__ = ["DEFAULT_PARAMS", "POSE", "RobotParams", "VirtualRobot", "quantise_command",
+           "set_step_constants"]
 
 #: Index of the measurement returned by :meth:`VirtualRobot.reset` and :meth:`VirtualRobot.step`.
 POSE = ("x", "y", "theta")
@@ -319,6 +320,37 @@ def _wrap(angle):
     return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
+def set_step_constants(sim, p):
+    """Set the time grid and the exact per-step decay factors of ``p`` on a simulator ``sim``.
+
+    One place for the constants that :class:`VirtualRobot` and
+    :class:`paperlib.fleet.RobotFleet` step with (ticks of the control period,
+    camera frames and latencies; decay factors of the servo, the linear and
+    the yaw velocity; the field in metres), so the two stay bit for bit alike.
+    """
+    h = p.integration_step
+    sim._h = h
+    sim._period_ticks = p._ticks(p.control_period, "control_period")
+    sim._frame_ticks = p._ticks(1.0 / p.frame_rate, "1/frame_rate")
+    sim._phase_ticks = p._ticks(p.frame_phase, "frame_phase")
+    sim._camera_ticks = p._ticks(p.camera_latency, "camera_latency")
+    sim._link_ticks = (p._ticks(p.network_latency, "network_latency")
+                       + p._ticks(p.transmitter_latency, "transmitter_latency"))
+    # servo set-point lag, exact for a constant command over one step
+    sim._servo_decay = math.exp(-h / p.servo_time_constant)
+    # linear velocity: m dv/dt = c_m (r_R + r_L) - (2 c_m + c_v) v - Fc sgn v
+    sim._lin_damping = 2 * p.motor_damping + p.viscous_friction
+    sim._lin_decay = math.exp(-h * sim._lin_damping / p.mass)
+    # yaw rate: J dw/dt = c_m L/2 (r_L - r_R) - (c_m L^2/2 + c_w) w - Tc sgn w + torque
+    sim._ang_damping = p.motor_damping * p.wheel_base ** 2 / 2 + p.angular_viscous_friction
+    sim._ang_decay = math.exp(-h * sim._ang_damping / p.inertia)
+    sim._rim_per_unit = p.wheel_radius * p.servo_speed_per_unit
+    sim._width_m = p.field_width_px / p.px_per_m_x
+    sim._height_m = p.field_height_px / p.px_per_m_y
+    # largest half extent of the rotated square (at 45 degrees), with a margin
+    sim._max_half_extent = 0.5 * p.size * math.sqrt(2) * (1 + 1e-9)
+
+
 class VirtualRobot:
     """The simulated robot with its camera, run one control sample at a time.
 
@@ -362,28 +394,7 @@ class VirtualRobot:
     # -- set-up ---------------------------------------------------------------------------
     def _prepare(self):
         """Time grid and exact per-step decay factors (constant for given params)."""
-        p = self.params
-        h = p.integration_step
-        self._h = h
-        self._period_ticks = p._ticks(p.control_period, "control_period")
-        self._frame_ticks = p._ticks(1.0 / p.frame_rate, "1/frame_rate")
-        self._phase_ticks = p._ticks(p.frame_phase, "frame_phase")
-        self._camera_ticks = p._ticks(p.camera_latency, "camera_latency")
-        self._link_ticks = (p._ticks(p.network_latency, "network_latency")
-                            + p._ticks(p.transmitter_latency, "transmitter_latency"))
-        # servo set-point lag, exact for a constant command over one step
-        self._servo_decay = math.exp(-h / p.servo_time_constant)
-        # linear velocity: m dv/dt = c_m (r_R + r_L) - (2 c_m + c_v) v - Fc sgn v
-        self._lin_damping = 2 * p.motor_damping + p.viscous_friction
-        self._lin_decay = math.exp(-h * self._lin_damping / p.mass)
-        # yaw rate: J dw/dt = c_m L/2 (r_L - r_R) - (c_m L^2/2 + c_w) w - Tc sgn w + torque
-        self._ang_damping = p.motor_damping * p.wheel_base ** 2 / 2 + p.angular_viscous_friction
-        self._ang_decay = math.exp(-h * self._ang_damping / p.inertia)
-        self._rim_per_unit = p.wheel_radius * p.servo_speed_per_unit
-        self._width_m = p.field_width_px / p.px_per_m_x
-        self._height_m = p.field_height_px / p.px_per_m_y
-        # largest half extent of the rotated square (at 45 degrees), with a margin
-        self._max_half_extent = 0.5 * p.size * math.sqrt(2) * (1 + 1e-9)
+        set_step_constants(self, self.params)
 
     # -- public interface -----------------------------------------------------------------
     def reset(self, initial=None, seed=None):
