@@ -8,8 +8,12 @@ PYVER  := $(shell $(PYTHON_EXE) -c 'import sys; print("%d.%d" % sys.version_info
 VENV   ?= $(if $(filter 3.11,$(PYVER)),.venv,.venv-$(PYVER))
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
+# Notebooks run NB_JOBS at a time (each in its own kernel; default 2, for two cores), under
+# nbval and in make reproduce / make notebooks; NB_JOBS=1 runs them one after the other.
+NB_JOBS ?= 2
 NBVAL  := --nbval --nbval-current-env --nbval-sanitize-with tests/nbval_sanitize.cfg \
-          --nbval-cell-timeout=120 --nbval-kernel-startup-timeout=120
+          --nbval-cell-timeout=120 --nbval-kernel-startup-timeout=120 \
+          $(if $(filter 1,$(NB_JOBS)),,-n $(NB_JOBS) --dist loadfile)
 # The rendered book has its own environment (book/requirements.txt), apart from the pins above.
 BOOK_VENV  := .venv-book
 BOOK_STAMP := $(BOOK_VENV)/.installed
@@ -42,7 +46,7 @@ $(STAMP): environment.txt pyproject.toml
 
 ## Execute every notebook (without touching the committed ones), write figures/ and figures/summary.md
 reproduce: venv
-	$(BIN)/python scripts/reproduce.py
+	$(BIN)/python scripts/reproduce.py --jobs $(NB_JOBS)
 
 ## Lint, unit and property tests, the browser tests (JupyterLab and the book), strict nbval
 test: venv book
@@ -71,7 +75,7 @@ lint: venv
 
 ## Re-execute the notebooks in place (refreshes the outputs nbval compares against)
 notebooks: venv
-	$(BIN)/python scripts/reproduce.py --in-place
+	$(BIN)/python scripts/reproduce.py --in-place --jobs $(NB_JOBS)
 
 ## JupyterLab on the notebooks, for working interactively (Ctrl-C stops it)
 lab: venv

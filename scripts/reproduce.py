@@ -3,12 +3,19 @@
     python scripts/reproduce.py              # run all; committed notebooks untouched
     python scripts/reproduce.py --in-place   # run all and store their outputs (make notebooks)
     python scripts/reproduce.py --only 03    # notebooks whose name starts with 03
+    python scripts/reproduce.py --jobs 1     # one notebook at a time (default: two at once)
+
+Each notebook runs in its own kernel, so two of them use the two cores of a small
+machine; the per-notebook times printed are each notebook's own, the last line the
+wall-clock time of the whole run.
 """
 
 import argparse
+import os
 import shutil
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import nbformat
@@ -50,6 +57,9 @@ def main(argv=None):
     parser.add_argument("--in-place", action="store_true",
                         help="store the executed notebooks (refreshes what nbval compares)")
     parser.add_argument("--only", default="", help="run only notebooks starting with this prefix")
+    parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
+                        help="notebooks executed at once, each in its own kernel (default: 2, "
+                             "or 1 on a one-core machine)")
     args = parser.parse_args(argv)
 
     sys.path.insert(0, str(ROOT))
@@ -63,12 +73,22 @@ def main(argv=None):
         shutil.rmtree(figures_dir() / "summary", ignore_errors=True)
         for old in figures_dir().glob("*.png"):
             old.unlink()
+    if args.jobs < 1:
+        raise SystemExit(f"--jobs must be at least 1, got {args.jobs}")
+    start = time.perf_counter()
     total = 0.0
-    for path in paths:
-        seconds = execute(path, args.in_place)
-        total += seconds
-        print(f"{path.name:45s} {seconds:6.1f} s", flush=True)
-    print(f"{'all notebooks':45s} {total:6.1f} s")
+    # Notebooks are independent (each reads data/ and writes its own figures), so they can
+    # run side by side; results are printed in notebook order as they complete.
+    jobs = min(args.jobs, len(paths))
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        futures = [pool.submit(execute, path, args.in_place) for path in paths]
+        for path, future in zip(paths, futures):
+            seconds = future.result()
+            total += seconds
+            print(f"{path.name:45s} {seconds:6.1f} s", flush=True)
+    wall = time.perf_counter() - start
+    print(f"{'all notebooks, one after the other':45s} {total:6.1f} s")
+    print(f"{f'wall-clock, {jobs} at once':45s} {wall:6.1f} s")
     out = summary.write_markdown()
     figures = sorted(p.name for p in figures_dir().glob("*.png"))
     print(f"wrote {len(figures)} figures and {out.relative_to(ROOT)} in {figures_dir().name}/")
