@@ -50,8 +50,12 @@ PRBS data lands within 0.03 of eq. (5) in a1, a2 and within 20 % in b, and
 12.5 ms); the first pixel of motion shows 8 samples after the command.
 ``data/README.md`` lists the identified values. The single-delay structure
 of eq. (4) does not fit the continuous physics exactly, so the identified
-poles and gains differ from the physical ones (yaw pole 0.43 physically,
-0.55 identified); plain least squares is biased further by the camera noise.
+poles and gains differ from the physical ones: the yaw pole is 0.43
+physically and about 0.50 for the best fit of that structure (least squares on
+a noise-free record, or the prediction-error method on the shipped data);
+extended least squares lands at 0.55 (its own bias, which stays with a
+perfect camera) and plain least squares at 0.47 (biased by the camera noise);
+see ``ERRATA.md`` and notebooks 03-04.
 """
 
 import math
