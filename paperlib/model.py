@@ -14,10 +14,8 @@ eq. (5).
 
 from dataclasses import dataclass, field, replace
 
-import control
 import numpy as np
 import pandas as pd
-from scipy import signal
 
 from . import paper
 from .checks import COLUMNS, check_delay, sampling_time, validate_data
@@ -195,6 +193,8 @@ class RobotModel:
                                      f"per sample), got shape {v.shape}.")
                 noise[c] = v
         # inputs delayed by d samples, zero before the record starts
+        from scipy.signal import lfilter, lfiltic   # on first use (scipy.signal takes ~2 s)
+
         u1d = np.concatenate([np.zeros(d), u1])[:n]
         u2d = np.concatenate([np.zeros(d), u2])[:n]
         out = {}
@@ -208,8 +208,8 @@ class RobotModel:
             if c in noise:
                 forcing = forcing + noise[c]
             den = [1.0, -a1, -a2]
-            zi = signal.lfiltic([1.0], den, y=[start[c], start[c]])
-            out[c], _ = signal.lfilter([1.0], den, forcing, zi=zi)
+            zi = lfiltic([1.0], den, y=[start[c], start[c]])
+            out[c], _ = lfilter([1.0], den, forcing, zi=zi)
         t = np.arange(n) * self.dt
         return pd.DataFrame({"t": t, "u1": u1, "u2": u2,
                              "x": out["x"], "y": out["y"], "theta": out["theta"]})[list(COLUMNS)]
@@ -317,6 +317,8 @@ class RobotModel:
         -------
         control.TransferFunction
         """
+        import control      # imported on first use: ``import paperlib`` does not pay its 3 s
+
         if int(extra_delay) != extra_delay or extra_delay < 0:
             raise ValueError(f"extra_delay must be a whole number >= 0, got {extra_delay!r}.")
         a1, a2, b1, b2 = self.coefficients["theta"]

@@ -18,13 +18,16 @@ Which gain is "K"?
 """
 
 import math
+from dataclasses import dataclass
 
-import control
 import numpy as np
-from scipy import optimize
 
-__all__ = ["critical_gain", "critical_poles", "locus_branches", "monic_theta_tf", "poles_at_gain",
-           "schur_stable"]
+__all__ = ["LOCUS_POINTS", "RootLocus", "critical_gain", "critical_poles", "delay_free_locus",
+           "dead_time_locus", "locus_branches", "locus_gains", "locus_map", "monic_theta_tf",
+           "poles_at_gain", "schur_stable"]
+
+#: Locus gains per branch of :func:`locus_gains` (log-spaced around the critical gain).
+LOCUS_POINTS = 200
 
 #: Frequencies on the grid that brackets the crossings (per unit of the half circle).
 _GRID = 20001
@@ -32,6 +35,8 @@ _GRID = 20001
 
 def _siso_polynomials(sys):
     """Numerator and denominator (highest power first) of a SISO LTI system, and its dt."""
+    import control      # imported on first use: ``import paperlib`` does not pay its 3 s
+
     if isinstance(sys, control.StateSpace):
         sys = control.ss2tf(sys)
     if not isinstance(sys, control.TransferFunction):
@@ -115,6 +120,8 @@ def critical_gain(sys):
     >>> round(critical_gain(control.tf([1], [1, 3, 2, 0])), 6)   # K / (s (s+1) (s+2))
     6.0
     """
+    from scipy.optimize import brentq
+
     num, den, discrete = _siso_polynomials(sys)
     scale = np.abs(den).max() / np.abs(num).max()
     tiny = 1e-9 * scale
@@ -172,7 +179,7 @@ def critical_gain(sys):
         if im_part(lo) == 0:
             add(boundary(lo))
             continue
-        w = optimize.brentq(im_part, lo, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps)
+        w = brentq(im_part, lo, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps)
         add(boundary(w))
     return min(candidates) if candidates else math.inf
 
@@ -235,6 +242,7 @@ def locus_branches(sys, gains=None):
         The open-loop poles and zeros are in ``df.attrs["poles"]`` and
         ``df.attrs["zeros"]``, the critical gain in ``df.attrs["critical_gain"]``.
     """
+    import control
     import pandas as pd
 
     _siso_polynomials(sys)
@@ -300,3 +308,155 @@ def schur_stable(coefficients):
         k = np.where(stable, k, 0.0)
         a = (a[:, :m] - k[:, None] * a[:, m:0:-1]) / (1.0 - k * k)[:, None]
     return bool(stable[0]) if single else stable
+
+
+def locus_gains(sys, points=LOCUS_POINTS):
+    """Gains for a smooth drawing of the locus of ``1 + K G = 0``.
+
+    Log-spaced from far below to far beyond the critical gain, a linear grid up
+    to twice the critical gain, the critical gain itself, and clusters at the
+    break-away gains (where two real branches meet and the poles move as the
+    square root of the gain, so an even grid leaves a visible corner).
+
+    Parameters
+    ----------
+    sys : control.TransferFunction or control.StateSpace
+        SISO open loop.
+    points : int
+        Gains of the log-spaced and of the linear grid, each.
+
+    Returns
+    -------
+    numpy.ndarray
+        Sorted unique gains ``>= 0``.
+    """
+    num, den, _ = _siso_polynomials(sys)
+    k_c = critical_gain(sys)
+    scale = k_c if math.isfinite(k_c) else 1.0
+    gains = [np.geomspace(1e-7 * scale, 1e4 * scale, points), np.linspace(0.0, 2 * scale, points)]
+    if math.isfinite(k_c):
+        gains.append([k_c])
+    # break-away points: real roots of num den' - den num' (dK/dz = 0 with K = -den/num)
+    candidates = np.roots(np.polysub(np.polymul(num, np.polyder(den)),
+                                     np.polymul(den, np.polyder(num))))
+    offsets = np.r_[-np.geomspace(1e-1, 1e-8, 40), 0.0, np.geomspace(1e-8, 1e-1, 40)]
+    for z in candidates[np.abs(candidates.imag) < 1e-9].real:
+        k_b = -np.polyval(den, z) / np.polyval(num, z)
+        if np.isfinite(k_b) and k_b > 0:
+            gains.append(k_b * (1.0 + offsets))
+    return np.unique(np.concatenate([np.ravel(g) for g in gains]))
+
+
+@dataclass(frozen=True, eq=False)
+class RootLocus:
+    """A computed root locus of ``1 + K G = 0``: what :mod:`paperlib.figures` draws.
+
+    Attributes
+    ----------
+    branches : pandas.DataFrame
+        Columns ``gain, branch, real, imag`` (:func:`locus_branches`).
+    poles, zeros : numpy.ndarray
+        Open-loop poles and zeros (complex).
+    critical_gain : float
+        :func:`critical_gain` (``inf`` when no branch reaches the boundary).
+    crossing_poles : numpy.ndarray
+        The closed-loop poles *on* the boundary at the critical gain (empty when it is ``inf``).
+    discrete : bool
+        Whether ``G`` is discrete (boundary: the unit circle).
+    dead_time : int or None
+        ``n`` of ``z^-n`` of eq. (6) when built by :func:`dead_time_locus` or
+        :func:`delay_free_locus` [samples].
+    velocity_pole : float or None
+        The theta line's velocity pole ``p`` of ``(z - 1)(z - p)`` in the same case.
+    """
+
+    branches: object
+    poles: np.ndarray
+    zeros: np.ndarray
+    critical_gain: float
+    crossing_poles: np.ndarray
+    discrete: bool
+    dead_time: int | None = None
+    velocity_pole: float | None = None
+
+    def to_pandas(self):
+        """The branches as a long table (a copy): ``gain, branch, real, imag``."""
+        return self.branches.copy()
+
+
+def locus_map(sys, gains=None, points=LOCUS_POINTS):
+    """The root locus of ``1 + K G = 0`` with its marked points, ready to draw.
+
+    Parameters
+    ----------
+    sys : control.TransferFunction or control.StateSpace
+        SISO open loop ``G`` (without the locus gain ``K``).
+    gains : array_like, optional
+        Locus gains; default :func:`locus_gains` (``points`` per grid).
+    points : int
+        See :func:`locus_gains`.
+
+    Returns
+    -------
+    RootLocus
+    """
+    if gains is None:
+        gains = locus_gains(sys, points)
+    branches = locus_branches(sys, gains=gains)
+    k_c = branches.attrs["critical_gain"]
+    crossing = np.array([], dtype=complex)
+    if math.isfinite(k_c):
+        at_limit = poles_at_gain(sys, k_c)
+        distance = (np.abs(np.abs(at_limit) - 1) if branches.attrs["discrete"]
+                    else np.abs(at_limit.real))
+        crossing = at_limit[distance < 1e-6]
+    return RootLocus(branches=branches, poles=branches.attrs["poles"],
+                     zeros=branches.attrs["zeros"], critical_gain=k_c, crossing_poles=crossing,
+                     discrete=branches.attrs["discrete"])
+
+
+def _theta_locus(model, loop_model, extra_delay, points):
+    sys = monic_theta_tf(loop_model, extra_delay=extra_delay)
+    result = locus_map(sys, points=points)
+    n = max(loop_model.delay + int(extra_delay) - 2, 0)
+    p = float(model.dynamics().loc["theta", "pole_velocity"])
+    return RootLocus(**{**result.__dict__, "dead_time": n, "velocity_pole": p})
+
+
+def dead_time_locus(model, extra_delay=1, points=LOCUS_POINTS):
+    """The locus of Fig. 6: eq. (6) with the dead time, ``z^-n / ((z - 1)(z - p))``.
+
+    Parameters
+    ----------
+    model : paperlib.model.RobotModel
+    extra_delay : int
+        Samples added to the model's delay (1 gives the paper's ``z^-7`` for ``d = 8``).
+    points : int
+        See :func:`locus_gains`.
+
+    Returns
+    -------
+    RootLocus
+        With ``dead_time = d + extra_delay - 2`` and the model's velocity pole.
+    """
+    return _theta_locus(model, model, extra_delay, points)
+
+
+def delay_free_locus(model, points=LOCUS_POINTS):
+    """The locus of Fig. 7: eq. (6) without the dead time, ``1 / ((z - 1)(z - p))``.
+
+    The theta line with delay ``d = 2`` has no ``z^-n`` left: its ``z^-2`` is
+    absorbed by the ``z^2`` of the denominator.
+
+    Parameters
+    ----------
+    model : paperlib.model.RobotModel
+    points : int
+        See :func:`locus_gains`.
+
+    Returns
+    -------
+    RootLocus
+        With ``dead_time = 0``.
+    """
+    return _theta_locus(model, model.with_changes(delay=2), 0, points)

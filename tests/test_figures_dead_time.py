@@ -7,7 +7,7 @@ import pytest
 
 from paperlib import figures
 from paperlib.model import PAPER_MODEL
-from paperlib.rootlocus import monic_theta_tf
+from paperlib.rootlocus import dead_time_locus, delay_free_locus, locus_map, monic_theta_tf
 from paperlib.stability import critical_gain_vs_delay
 
 
@@ -22,7 +22,7 @@ def critical_markers(ax):
 
 
 def test_fig6_draws_nine_branches_and_the_critical_poles_on_the_circle():
-    fig = figures.fig6(PAPER_MODEL, extra_delay=1)
+    fig = figures.fig6(dead_time_locus(PAPER_MODEL, extra_delay=1))
     ax = fig.axes[0]
     assert len(fig.axes) == 2                                 # the plane and the magnified part
     assert ax.get_xlim() == pytest.approx((-1.1, 1.1))
@@ -38,7 +38,7 @@ def test_fig6_draws_nine_branches_and_the_critical_poles_on_the_circle():
 
 
 def test_fig7_crosses_where_the_constant_term_reaches_one():
-    ax = figures.fig7(PAPER_MODEL).axes[0]
+    ax = figures.fig7(delay_free_locus(PAPER_MODEL)).axes[0]
     marker = critical_markers(ax)
     assert "0.4360" in marker.get_label()
     np.testing.assert_allclose(marker.get_xdata(), 1.564 / 2, atol=1e-6)   # Re of the pair
@@ -46,17 +46,24 @@ def test_fig7_crosses_where_the_constant_term_reaches_one():
 
 def test_root_locus_branches_start_at_the_open_loop_poles():
     sys = monic_theta_tf(PAPER_MODEL.with_changes(delay=3))
-    ax = figures.plot_root_locus(sys).axes[0]
+    ax = figures.plot_root_locus(locus_map(sys)).axes[0]
     starts = sorted(complex(line.get_xdata()[0], line.get_ydata()[0]).real
                     for line in ax.lines if line.get_color() == "C0")
     np.testing.assert_allclose(starts, [0.0, 0.564, 1.0], atol=1e-9)
 
 
-def test_root_locus_rejects_continuous_systems_and_bad_zoom():
+def test_root_locus_rejects_continuous_systems_bad_zoom_and_uncomputed_input():
     with pytest.raises(ValueError, match="discrete"):
-        figures.plot_root_locus(control.tf([1.0], [1.0, 1.0]))
+        figures.plot_root_locus(locus_map(control.tf([1.0], [1.0, 1.0])))
     with pytest.raises(ValueError, match="zoom"):
-        figures.plot_root_locus(monic_theta_tf(PAPER_MODEL), zoom=(1.0, 0.5, -0.2, 0.2))
+        figures.plot_root_locus(locus_map(monic_theta_tf(PAPER_MODEL)), zoom=(1.0, 0.5, -0.2, 0.2))
+    # the figures draw a computed locus: a transfer function or a model is refused, with the fix
+    with pytest.raises(ValueError, match="locus_map"):
+        figures.plot_root_locus(monic_theta_tf(PAPER_MODEL))
+    with pytest.raises(ValueError, match="dead_time_locus"):
+        figures.fig6(PAPER_MODEL)
+    with pytest.raises(ValueError, match="delay_free_locus"):
+        figures.fig7(locus_map(monic_theta_tf(PAPER_MODEL)))
 
 
 def test_critical_gain_curve_plots_the_table_and_the_marks():

@@ -11,7 +11,11 @@ from paperlib.model import PAPER_MODEL
 from paperlib.rootlocus import (
     critical_gain,
     critical_poles,
+    dead_time_locus,
+    delay_free_locus,
     locus_branches,
+    locus_gains,
+    locus_map,
     monic_theta_tf,
     poles_at_gain,
     schur_stable,
@@ -123,6 +127,42 @@ def test_locus_branches_table():
     k = table.attrs["critical_gain"]
     at_k = table[np.isclose(table["gain"], k)]
     assert np.hypot(at_k["real"], at_k["imag"]).max() == pytest.approx(1.0, abs=1e-6)
+
+
+def test_locus_map_marks_the_crossing_and_follows_the_branches():
+    result = dead_time_locus(PAPER_MODEL, extra_delay=1)
+    assert (result.dead_time, round(result.velocity_pole, 3)) == (7, 0.564)
+    assert result.critical_gain == pytest.approx(paper.CRITICAL_GAIN_WITH_DELAY, abs=5e-3)
+    assert len(result.crossing_poles) == 2                    # a complex pair on the circle
+    np.testing.assert_allclose(np.abs(result.crossing_poles), 1.0, atol=1e-6)
+    np.testing.assert_allclose(np.sort_complex(result.poles),
+                               np.sort_complex(np.r_[np.zeros(7), 0.564, 1.0]), atol=1e-3)
+    # every row is a closed-loop pole of den + K num at its gain
+    sys = monic_theta_tf(PAPER_MODEL, 1)
+    num, den = sys.num[0][0], sys.den[0][0]
+    table = result.to_pandas()
+    z = table["real"].to_numpy() + 1j * table["imag"].to_numpy()
+    residual = np.abs(np.polyval(den, z) + table["gain"].to_numpy() * np.polyval(num, z))
+    assert residual.max() < 1e-8
+    # the gains hold the critical gain and start at 0 (the open-loop poles)
+    gains = locus_gains(sys)
+    assert gains[0] == 0.0 and result.critical_gain in gains
+    assert table["gain"].nunique() == len(gains)
+
+
+def test_delay_free_locus_is_fig7():
+    result = delay_free_locus(PAPER_MODEL)
+    assert result.dead_time == 0
+    assert result.branches["branch"].nunique() == 2
+    assert result.critical_gain == pytest.approx(1 - 0.564, abs=1e-3)
+    np.testing.assert_allclose(result.crossing_poles.real, 1.564 / 2, atol=1e-3)
+
+
+def test_locus_map_of_a_continuous_system_crosses_the_imaginary_axis():
+    result = locus_map(control.tf([1], [1, 3, 2, 0]))            # K / (s (s+1) (s+2)): K = 6
+    assert result.critical_gain == pytest.approx(6.0)
+    assert not result.discrete
+    np.testing.assert_allclose(np.sort(result.crossing_poles.imag), [-np.sqrt(2), np.sqrt(2)])
 
 
 def test_schur_stable_against_roots():

@@ -7,52 +7,20 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.patches import Rectangle
 
-from ..rootlocus import critical_gain, locus_branches, monic_theta_tf, poles_at_gain
+from ..rootlocus import RootLocus
 
-__all__ = ["LOCUS_POINTS", "fig6", "fig7", "plot_critical_gain_curve", "plot_root_locus"]
-
-#: Locus gains per branch drawn by :func:`plot_root_locus` (log-spaced around the critical gain).
-LOCUS_POINTS = 600
+__all__ = ["fig6", "fig7", "plot_critical_gain_curve", "plot_root_locus"]
 
 
-def _locus_gains(sys, points=LOCUS_POINTS):
-    """Gains for a smooth locus: log-spaced from far below to far beyond the critical gain, a
-    linear grid up to twice the critical gain, the critical gain itself, and clusters at the
-    break-away gains (where two real branches meet and the poles move as the square root of
-    the gain, so an even grid leaves a visible corner)."""
-    k_c = critical_gain(sys)
-    scale = k_c if math.isfinite(k_c) else 1.0
-    gains = [np.geomspace(1e-7 * scale, 1e4 * scale, points), np.linspace(0.0, 2 * scale, points)]
-    if math.isfinite(k_c):
-        gains.append([k_c])
-    num = np.asarray(sys.num[0][0], dtype=float)
-    den = np.asarray(sys.den[0][0], dtype=float)
-    # break-away points: real roots of num den' - den num' (dK/dz = 0 with K = -den/num)
-    candidates = np.roots(np.polysub(np.polymul(num, np.polyder(den)),
-                                     np.polymul(den, np.polyder(num))))
-    offsets = np.r_[-np.geomspace(1e-1, 1e-8, 40), 0.0, np.geomspace(1e-8, 1e-1, 40)]
-    for z in candidates[np.abs(candidates.imag) < 1e-9].real:
-        k_b = -np.polyval(den, z) / np.polyval(num, z)
-        if np.isfinite(k_b) and k_b > 0:
-            gains.append(k_b * (1.0 + offsets))
-    return np.unique(np.concatenate([np.ravel(g) for g in gains]))
-
-
-def _velocity_pole(model):
-    """The theta line's velocity pole (0.564 for eq. 5)."""
-    return float(model.dynamics().loc["theta", "pole_velocity"])
-
-
-def _draw_locus(ax, sys, branches):
+def _draw_locus(ax, locus):
     """Unit circle, branches, open-loop poles and zeros, critical poles, into ``ax``."""
-    k_c = branches.attrs["critical_gain"]
     w = np.linspace(0, 2 * np.pi, 721)
     ax.plot(np.cos(w), np.sin(w), color="0.55", linewidth=0.9, linestyle="--",
             label="unit circle")
-    for i, (_, branch) in enumerate(branches.groupby("branch")):
+    for i, (_, branch) in enumerate(locus.branches.groupby("branch")):
         ax.plot(branch["real"], branch["imag"], color="C0", linewidth=1.2,
                 label="locus, K from 0 up" if i == 0 else None)
-    poles = np.round(branches.attrs["poles"], 9)
+    poles = np.round(locus.poles, 9)
     unique, counts = np.unique(poles, return_counts=True)
     ax.plot(unique.real, unique.imag, "x", color="k", markersize=8, markeredgewidth=1.6,
             label="open-loop poles (K = 0)")
@@ -60,32 +28,30 @@ def _draw_locus(ax, sys, branches):
         if n > 1:
             ax.annotate(f"{n} poles", (p.real, p.imag), xytext=(6, 8), textcoords="offset points",
                         fontsize=8)
-    zeros = branches.attrs["zeros"]
-    if zeros.size:
-        ax.plot(zeros.real, zeros.imag, "o", mfc="none", color="k", label="zeros")
-    if math.isfinite(k_c):
-        at_limit = poles_at_gain(sys, k_c)
-        on_circle = at_limit[np.abs(np.abs(at_limit) - 1) < 1e-6]
+    if locus.zeros.size:
+        ax.plot(locus.zeros.real, locus.zeros.imag, "o", mfc="none", color="k", label="zeros")
+    if math.isfinite(locus.critical_gain):
+        on_circle = locus.crossing_poles
         ax.plot(on_circle.real, on_circle.imag, "o", color="C3", markersize=6,
-                label=f"poles at the critical gain\nK = {k_c:.4f}")
+                label=f"poles at the critical gain\nK = {locus.critical_gain:.4f}")
     ax.set_aspect("equal")
     ax.set_xlabel("Re z")
     ax.set_ylabel("Im z")
 
 
-def plot_root_locus(sys, title=None, lim=1.1, zoom=None):
+def plot_root_locus(locus, title=None, *, lim=1.1, zoom=None):
     """Root locus of ``1 + K G(z) = 0`` with the unit circle and the critical gain marked.
 
-    The branches come from :func:`paperlib.rootlocus.locus_branches`
-    (python-control's ``root_locus_map``); open-loop poles are crosses
-    (a multiple pole is labelled with its multiplicity), zeros circles, and
-    the closed-loop poles on the unit circle at the critical gain
-    (:func:`paperlib.rootlocus.critical_gain`) filled dots.
+    Draws a :class:`paperlib.rootlocus.RootLocus` (from
+    :func:`paperlib.rootlocus.locus_map`, whose branches come from
+    python-control's ``root_locus_map``): open-loop poles are crosses (a
+    multiple pole is labelled with its multiplicity), zeros circles, and the
+    closed-loop poles on the unit circle at the critical gain filled dots.
 
     Parameters
     ----------
-    sys : control.TransferFunction
-        Discrete SISO open loop ``G`` (without the locus gain ``K``).
+    locus : paperlib.rootlocus.RootLocus
+        The locus of a discrete SISO open loop.
     title : str, optional
     lim : float
         The view is ``-lim .. lim`` on both axes (the paper shows -1..1).
@@ -102,17 +68,21 @@ def plot_root_locus(sys, title=None, lim=1.1, zoom=None):
     Raises
     ------
     ValueError
-        ``sys`` is continuous, or ``zoom`` is not four increasing limits.
+        ``locus`` is not a RootLocus or is continuous, or ``zoom`` is not four
+        increasing limits.
     """
-    if not sys.isdtime():
-        raise ValueError("root_locus draws the unit circle of a discrete system; give a "
-                         "transfer function with a sampling time, control.tf(num, den, dt).")
+    if not isinstance(locus, RootLocus):
+        raise ValueError(f"locus must be a paperlib.rootlocus.RootLocus, got "
+                         f"{type(locus).__name__}; compute it with rootlocus.locus_map(sys).")
+    if not locus.discrete:
+        raise ValueError("plot_root_locus draws the unit circle of a discrete system; give the "
+                         "locus of a transfer function with a sampling time, "
+                         "control.tf(num, den, dt).")
     if zoom is not None:
         zoom = tuple(float(v) for v in zoom)
         if len(zoom) != 4 or not (zoom[0] < zoom[1] and zoom[2] < zoom[3]):
             raise ValueError(f"zoom must be (re_min, re_max, im_min, im_max) with min < max, "
                              f"got {zoom!r}.")
-    branches = locus_branches(sys, gains=_locus_gains(sys))
     if zoom is None:
         fig, ax = plt.subplots(figsize=(6.2, 4.0))
         axes = [ax]
@@ -121,7 +91,7 @@ def plot_root_locus(sys, title=None, lim=1.1, zoom=None):
                                  gridspec_kw={"width_ratios": [1, 0.62]})
     ticks = np.arange(-np.floor(lim * 2) / 2, lim + 1e-9, 0.5)
     for ax in axes:
-        _draw_locus(ax, sys, branches)
+        _draw_locus(ax, locus)
     main = axes[0]
     main.set_xlim(-lim, lim)
     main.set_ylim(-lim, lim)
@@ -146,14 +116,14 @@ def plot_root_locus(sys, title=None, lim=1.1, zoom=None):
     return fig
 
 
-def fig6(model, extra_delay=1, zoom=(0.5, 1.06, -0.3, 0.3)):
+def fig6(locus, *, zoom=(0.5, 1.06, -0.3, 0.3)):
     """Fig. 6: root locus of eq. (6) with the dead time.
 
     Parameters
     ----------
-    model : paperlib.model.RobotModel
-    extra_delay : int
-        Samples added to the model's delay (1 gives the paper's ``z^-7`` for ``d = 8``).
+    locus : paperlib.rootlocus.RootLocus
+        :func:`paperlib.rootlocus.dead_time_locus` (its ``dead_time`` and
+        ``velocity_pole`` write the title).
     zoom : tuple of float, optional
         Region magnified beside the plane (see :func:`plot_root_locus`); None for none.
 
@@ -161,30 +131,33 @@ def fig6(model, extra_delay=1, zoom=(0.5, 1.06, -0.3, 0.3)):
     -------
     matplotlib.figure.Figure
     """
-    sys = monic_theta_tf(model, extra_delay=extra_delay)
-    n = model.delay + extra_delay - 2
-    p = _velocity_pole(model)
-    return plot_root_locus(sys, title=rf"Fig. 6: with dead time, $z^{{-{n}}} / ((z-1)(z-{p:.3f}))$",
-                      zoom=zoom)
+    _check_theta_locus(locus, "dead_time_locus(model, extra_delay=1)")
+    n, p = locus.dead_time, locus.velocity_pole
+    return plot_root_locus(locus, title=rf"Fig. 6: with dead time, $z^{{-{n}}} / ((z-1)(z-{p:.3f}))$",
+                           zoom=zoom)
 
 
-def fig7(model):
+def fig7(locus):
     """Fig. 7: root locus of eq. (6) without the dead time, ``1 / ((z - 1)(z - p))``.
-
-    The theta line with delay ``d = 2`` has no ``z^-n`` left: its ``z^-2``
-    is absorbed by the ``z^2`` of the denominator.
 
     Parameters
     ----------
-    model : paperlib.model.RobotModel
+    locus : paperlib.rootlocus.RootLocus
+        :func:`paperlib.rootlocus.delay_free_locus`.
 
     Returns
     -------
     matplotlib.figure.Figure
     """
-    sys = monic_theta_tf(model.with_changes(delay=2))
-    p = _velocity_pole(model)
-    return plot_root_locus(sys, title=rf"Fig. 7: without dead time, $1 / ((z-1)(z-{p:.3f}))$")
+    _check_theta_locus(locus, "delay_free_locus(model)")
+    p = locus.velocity_pole
+    return plot_root_locus(locus, title=rf"Fig. 7: without dead time, $1 / ((z-1)(z-{p:.3f}))$")
+
+
+def _check_theta_locus(locus, make):
+    if not isinstance(locus, RootLocus) or locus.dead_time is None:
+        raise ValueError(f"give the locus of eq. (6) as a RootLocus with its dead time, "
+                         f"from paperlib.rootlocus.{make}; got {type(locus).__name__}.")
 
 
 def plot_critical_gain_curve(table, marks=(), paper_points=()):
