@@ -193,7 +193,7 @@ class RobotModel:
                                      f"per sample), got shape {v.shape}.")
                 noise[c] = v
         # inputs delayed by d samples, zero before the record starts
-        from scipy.signal import lfilter, lfiltic   # on first use (scipy.signal takes ~2 s)
+        from scipy.signal import lfilter, lfiltic  # on first use (scipy.signal takes ~2 s)
 
         u1d = np.concatenate([np.zeros(d), u1])[:n]
         u2d = np.concatenate([np.zeros(d), u2])[:n]
@@ -317,7 +317,7 @@ class RobotModel:
         -------
         control.TransferFunction
         """
-        import control      # imported on first use: ``import paperlib`` does not pay its 3 s
+        import control  # imported on first use: ``import paperlib`` does not pay its 3 s
 
         if int(extra_delay) != extra_delay or extra_delay < 0:
             raise ValueError(f"extra_delay must be a whole number >= 0, got {extra_delay!r}.")

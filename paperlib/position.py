@@ -37,7 +37,7 @@ import math
 import numpy as np
 
 from .model import PAPER_MODEL, RobotModel
-from .robot import DEFAULT_PARAMS, RobotParams
+from .robot import DEFAULT_PARAMS, RobotParams, quantise_command
 
 __all__ = ["WaypointFollower", "WheelMap", "check_waypoints", "polar_law", "unicycle_go_to",
            "vortex_avoidance", "wrap_angle"]
@@ -173,6 +173,9 @@ class WheelMap:
                                ) / model.dt
         self._inverse = np.linalg.inv(self.matrix)
         self.command_limit = int(command_limit)
+        # the transmitter's levels, saturated at the law's own limit
+        self._levels = DEFAULT_PARAMS.with_changes(command_min=-self.command_limit,
+                                                   command_max=self.command_limit)
 
     def commands(self, v, omega):
         """Integer commands ``(u1, u2)`` for each ``(v, omega)``, saturated, turning first.
@@ -206,7 +209,7 @@ class WheelMap:
             upper = np.where(drive > 0, (limit - turn) / drive,
                              np.where(drive < 0, (-limit - turn) / drive, np.inf))
         s = np.clip(upper.min(axis=0), 0.0, 1.0)
-        u = np.clip(np.rint(s * drive + turn), -limit, limit)
+        u = quantise_command(s * drive + turn, self._levels)
         return u[0], u[1]
 
 

@@ -35,7 +35,7 @@ _GRID = 20001
 
 def _siso_polynomials(sys):
     """Numerator and denominator (highest power first) of a SISO LTI system, and its dt."""
-    import control      # imported on first use: ``import paperlib`` does not pay its 3 s
+    import control  # imported on first use: ``import paperlib`` does not pay its 3 s
 
     if isinstance(sys, control.StateSpace):
         sys = control.ss2tf(sys)

@@ -133,8 +133,8 @@ def fig6(locus, *, zoom=(0.5, 1.06, -0.3, 0.3)):
     """
     _check_theta_locus(locus, "dead_time_locus(model, extra_delay=1)")
     n, p = locus.dead_time, locus.velocity_pole
-    return plot_root_locus(locus, title=rf"Fig. 6: with dead time, $z^{{-{n}}} / ((z-1)(z-{p:.3f}))$",
-                           zoom=zoom)
+    title = rf"Fig. 6: with dead time, $z^{{-{n}}} / ((z-1)(z-{p:.3f}))$"
+    return plot_root_locus(locus, title=title, zoom=zoom)
 
 
 def fig7(locus):
