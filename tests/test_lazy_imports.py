@@ -1,4 +1,4 @@
-"""``import paperlib`` and its setup leave python-control unimported; a transfer function loads it."""
+"""`import paperlib` and its setup leave python-control unimported; theta_tf loads it."""
 
 import subprocess
 import sys
