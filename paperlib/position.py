@@ -407,8 +407,13 @@ class WaypointFollower:
         self.fields = np.zeros(n, dtype=int) if fields is None else np.asarray(fields)
         if self.fields.shape != (n,):
             raise ValueError(f"fields must give one field number per robot ({n}).")
-        self._strangers = self.fields[:, None] != self.fields[None, :]
-        np.fill_diagonal(self._strangers, True)        # nobody avoids itself
+        # each robot's neighbours: the other robots of its field (index -1 pads short rows), so
+        # the avoidance looks at a few robots, not at every pair of a large batch
+        same = self.fields[:, None] == self.fields[None, :]
+        np.fill_diagonal(same, False)                  # nobody avoids itself
+        width = int(same.sum(axis=1).max()) if n else 0
+        order = np.argsort(~same, axis=1, kind="stable")[:, :width]
+        self._neighbours = np.where(np.take_along_axis(same, order, axis=1), order, -1)
         self.wheels = WheelMap(model, command_limit)
         self.reset()
 
@@ -453,9 +458,9 @@ class WaypointFollower:
         self.stopped |= (self.target == last) & (np.hypot(*(goal - position).T) < self.stop_radius)
         direction = None
         slow = np.ones(self.n)
-        if self.avoid is not None and self.n > 1:
-            others = np.broadcast_to(position, (self.n, self.n, 2)).copy()
-            others[self._strangers] = np.nan
+        if self.avoid is not None and self._neighbours.shape[1] > 0:
+            others = np.where((self._neighbours >= 0)[..., None], position[self._neighbours],
+                              np.nan)                  # (n, neighbours, 2)
             influence = np.nan_to_num(self.avoid, nan=0.0)
             direction, _ = vortex_avoidance(position, goal - position, others, influence,
                                             self.vortex_strength)

@@ -117,3 +117,16 @@ def test_three_compensated_robots_swap_places_without_touching():
     assert (report["overlap_samples"] == 0).all()
     assert report["all_arrived"].all()
     assert (report["min_distance_cm"] > 7.5).all()
+
+
+def test_avoidance_sees_only_the_robots_of_the_same_field():
+    goals = [[[300.0, 150.0]], [[300.0, 150.0]], [[300.0, 150.0]]]
+    pose = np.array([[200.0, 150.0, 0.0], [240.0, 150.0, 0.0], [240.0, 150.0, 0.0]])
+    # robot 0 shares its field with robot 1 (ahead of it) and not with robot 2 (same spot)
+    shared = WaypointFollower(goals, 3, fields=[0, 0, 1], avoid=130.0).command(pose)
+    alone = WaypointFollower(goals[:1], 1, avoid=130.0).command(pose[:1])
+    apart = WaypointFollower(goals, 3, fields=[0, 1, 2], avoid=130.0).command(pose)
+    assert (shared[0][0], shared[1][0]) != (alone[0][0], alone[1][0])   # robot 1 is avoided
+    assert (apart[0][0], apart[1][0]) == (alone[0][0], alone[1][0])     # robot 2 never is
+    single = WaypointFollower(goals[:1], 1, avoid=130.0).command(pose[2:])
+    assert (shared[0][2], shared[1][2]) == (single[0][0], single[1][0])  # alone in its field
