@@ -37,7 +37,7 @@ import math
 import numpy as np
 
 from .model import PAPER_MODEL, RobotModel
-from .robot import DEFAULT_PARAMS, RobotParams
+from .robot import DEFAULT_PARAMS, RobotParams, quantise_command
 
 __all__ = ["WaypointFollower", "WheelMap", "check_waypoints", "polar_law", "unicycle_go_to",
            "vortex_avoidance", "wrap_angle"]
@@ -173,6 +173,9 @@ class WheelMap:
                                ) / model.dt
         self._inverse = np.linalg.inv(self.matrix)
         self.command_limit = int(command_limit)
+        # the transmitter's levels, saturated at the law's own limit
+        self._levels = DEFAULT_PARAMS.with_changes(command_min=-self.command_limit,
+                                                   command_max=self.command_limit)
 
     def commands(self, v, omega):
         """Integer commands ``(u1, u2)`` for each ``(v, omega)``, saturated, turning first.
@@ -206,7 +209,7 @@ class WheelMap:
             upper = np.where(drive > 0, (limit - turn) / drive,
                              np.where(drive < 0, (-limit - turn) / drive, np.inf))
         s = np.clip(upper.min(axis=0), 0.0, 1.0)
-        u = np.clip(np.rint(s * drive + turn), -limit, limit)
+        u = quantise_command(s * drive + turn, self._levels)
         return u[0], u[1]
 
 
@@ -404,8 +407,13 @@ class WaypointFollower:
         self.fields = np.zeros(n, dtype=int) if fields is None else np.asarray(fields)
         if self.fields.shape != (n,):
             raise ValueError(f"fields must give one field number per robot ({n}).")
-        self._strangers = self.fields[:, None] != self.fields[None, :]
-        np.fill_diagonal(self._strangers, True)        # nobody avoids itself
+        # each robot's neighbours: the other robots of its field (index -1 pads short rows), so
+        # the avoidance looks at a few robots, not at every pair of a large batch
+        same = self.fields[:, None] == self.fields[None, :]
+        np.fill_diagonal(same, False)                  # nobody avoids itself
+        width = int(same.sum(axis=1).max()) if n else 0
+        order = np.argsort(~same, axis=1, kind="stable")[:, :width]
+        self._neighbours = np.where(np.take_along_axis(same, order, axis=1), order, -1)
         self.wheels = WheelMap(model, command_limit)
         self.reset()
 
@@ -450,9 +458,9 @@ class WaypointFollower:
         self.stopped |= (self.target == last) & (np.hypot(*(goal - position).T) < self.stop_radius)
         direction = None
         slow = np.ones(self.n)
-        if self.avoid is not None and self.n > 1:
-            others = np.broadcast_to(position, (self.n, self.n, 2)).copy()
-            others[self._strangers] = np.nan
+        if self.avoid is not None and self._neighbours.shape[1] > 0:
+            others = np.where((self._neighbours >= 0)[..., None], position[self._neighbours],
+                              np.nan)                  # (n, neighbours, 2)
             influence = np.nan_to_num(self.avoid, nan=0.0)
             direction, _ = vortex_avoidance(position, goal - position, others, influence,
                                             self.vortex_strength)
