@@ -251,11 +251,12 @@ class RobotModel:
         origin = rows - horizon                      # last measurement used
         prev1 = {c: measured[c][origin] for c in OUTPUTS}
         prev2 = {c: measured[c][origin - 1] for c in OUTPUTS}
+        coefficients = {c: tuple(float(v) for v in self.coefficients[c]) for c in OUTPUTS}
         for j in range(1, horizon + 1):
             lagged = origin + j - self.delay         # index of u_{m-d}, m = origin + j
             new = {}
             for c in OUTPUTS:
-                a1, a2, b1, b2 = self.coefficients[c]
+                a1, a2, b1, b2 = coefficients[c]
                 factor = _input_factor(c, prev1["theta"])
                 drive = (b1 * u1[lagged] + b2 * u2[lagged]) * factor
                 new[c] = a1 * prev1[c] + a2 * prev2[c] + drive
