@@ -28,8 +28,9 @@ then computes ``u_k`` from the prediction.
   it trades a little lag for much less noise.
 
 Both serve a position loop (``outputs=("x", "y", "theta")``) and the
-orientation loop alone (``outputs=("theta",)``); :class:`ThetaObserver` is the
-same filter written for the single-signal orientation loop of section 6.
+orientation loop alone (``outputs=("theta",)``); :class:`ThetaObserverBatch` is the
+same filter written for the single-signal orientation loop of section 6, over
+many cases at once, and :class:`ThetaObserver` its one-case form.
 """
 
 import numpy as np
@@ -40,8 +41,9 @@ from .controller import InputHistory, channel_terms
 from .model import OUTPUTS, PAPER_MODEL, RobotModel
 from .robot import DEFAULT_PARAMS
 
-__all__ = ["ObserverPredictor", "RecursivePredictor", "ThetaObserver", "camera_noise_std",
-           "equation_noise_std", "noise_gain", "predict_record", "steady_state_gain"]
+__all__ = ["ObserverPredictor", "RecursivePredictor", "ThetaObserver", "ThetaObserverBatch",
+           "camera_noise_std", "equation_noise_std", "noise_gain", "predict_record",
+           "steady_state_gain"]
 
 
 def camera_noise_std(params=DEFAULT_PARAMS):
@@ -490,19 +492,22 @@ def noise_gain(predictor, horizon=None, samples=4000, seed=0):
             for c in predictor.outputs}
 
 
-class ThetaObserver:
-    """Steady-state Kalman filter of the theta line, one sample at a time, in the signal ``u``.
+class ThetaObserverBatch:
+    """Steady-state Kalman filter of the theta line for ``N`` cases at once, in the signal ``u``.
 
     The orientation loop of section 6 drives the heading with the single signal
     ``u`` of eq. (6); this is :class:`ObserverPredictor` with ``outputs=("theta",)``
-    written for that loop (one case, the input ``u`` instead of the wheel pair),
-    with the same gain :func:`steady_state_gain`. :func:`paperlib.loops.closed_loop`
-    takes it as ``observer=``.
+    written for that loop (the input ``u`` instead of the wheel pair), with the
+    gain of :func:`steady_state_gain`, elementwise over the cases: case ``i``
+    gives the same numbers, bit for bit, as a :class:`ThetaObserver` fed case
+    ``i``'s measurements and commands.
 
     Parameters
     ----------
     model : RobotModel
-        The controller's model (eq. 5): its theta line and delay ``D``.
+        The controller's model (eq. 5): its theta line and delay ``D`` [samples].
+    n_cases : int
+        Number of cases filtered at once.
     measurement_std : float
         Camera noise on the heading [rad] (0.02 for the robot's camera).
     process_std : float
@@ -510,49 +515,102 @@ class ThetaObserver:
 
     Notes
     -----
-    Call :meth:`update` with each measurement, then :meth:`push` with the
-    command sent at that sample. :meth:`predict` gives the ``h``-step
-    prediction from the filtered state.
+    Per sample: :meth:`update` with the measurements, :meth:`predict`, then
+    :meth:`push` with the commands sent.
     """
 
-    def __init__(self, model, measurement_std=0.02, process_std=0.002):
+    def __init__(self, model, n_cases=1, measurement_std=0.02, process_std=0.002):
         if not isinstance(model, RobotModel):
             raise ValueError(f"model must be a RobotModel, got {type(model).__name__}.")
+        if isinstance(n_cases, bool) or int(n_cases) != n_cases or n_cases < 1:
+            raise ValueError(f"n_cases must be a whole number >= 1, got {n_cases!r}.")
+        self.n_cases = int(n_cases)
         self.a1, self.a2, self.gain, self.delay = channel_terms(model)
         self.kalman_gain = steady_state_gain(self.a1, self.a2, process_std, measurement_std)
         self.reset()
 
     def reset(self, theta=None):
-        """Forget the past; the first :meth:`update` starts the state at its measurement."""
-        self._x = None if theta is None else np.array([float(theta), float(theta)])
-        self._inputs = InputHistory(self.delay, 1)
+        """Forget the past; without ``theta`` [rad] the first :meth:`update` starts the state."""
+        self._x = None if theta is None else (self._cases(theta), self._cases(theta))
+        self._inputs = InputHistory(self.delay, self.n_cases)
+
+    def _cases(self, values):
+        return np.array(np.broadcast_to(np.asarray(values, dtype=float), (self.n_cases,)))
+
+    def update(self, measurement):
+        """Correct the state with the measured ``theta_k``, ``(N,)``; return the filtered one."""
+        y = self._cases(measurement)
+        if self._x is None:
+            self._x = (y, y.copy())
+        else:
+            u = self._inputs.lag(self.delay)                    # the commands acting now
+            prior = self.a1 * self._x[0] + self.a2 * self._x[1] + self.gain * u
+            innovation = y - prior
+            self._x = (prior + self.kalman_gain[0] * innovation,
+                       self._x[0] + self.kalman_gain[1] * innovation)
+        return self._x[0].copy()
+
+    @property
+    def state(self):
+        """The filtered ``(theta_k, theta_{k-1})`` [rad], each ``(N,)``."""
+        return self._x[0].copy(), self._x[1].copy()
+
+    def push(self, u):
+        """Record the commands ``u_k`` sent at this sample [u], ``(N,)``."""
+        self._inputs.push(self._cases(u))
+
+    def predict(self, horizon):
+        """The ``horizon``-step prediction from the filtered state with the inputs already sent.
+
+        Parameters
+        ----------
+        horizon : int or array_like of int
+            Steps ahead [samples], one for all or one per case; steps past
+            ``D - 1`` hold the last command sent, and 0 is the filtered heading.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(N,)`` [rad].
+        """
+        h = np.broadcast_to(np.asarray(horizon), (self.n_cases,))
+        if (h != np.round(h)).any():
+            raise ValueError(f"horizon must be a whole number of samples, got {horizon!r}.")
+        h = h.astype(int)
+        t1, t2 = self._x
+        out = t1.copy()
+        for j in range(1, int(h.max(initial=0)) + 1):
+            u = self._inputs.lag(max(self.delay - j, 1))   # not yet known: the last one sent
+            t1, t2 = self.a1 * t1 + self.a2 * t2 + self.gain * u, t1
+            done = h == j
+            out[done] = t1[done]
+        return out
+
+
+class ThetaObserver(ThetaObserverBatch):
+    """:class:`ThetaObserverBatch` for one case, taking and returning floats.
+
+    :func:`paperlib.loops.closed_loop` takes it as ``observer=``. Parameters
+    ``model``, ``measurement_std`` [rad] and ``process_std`` [rad per sample]
+    as for :class:`ThetaObserverBatch`.
+    """
+
+    def __init__(self, model, measurement_std=0.02, process_std=0.002):
+        super().__init__(model, 1, measurement_std, process_std)
 
     def update(self, measurement):
         """Correct the state with ``theta_k`` measured; return the filtered ``theta_k`` [rad]."""
-        y = float(measurement)
-        if self._x is None:
-            self._x = np.array([y, y])
-        else:
-            u = float(self._inputs.lag(self.delay)[0])         # the command acting now
-            prior = np.array([self.a1 * self._x[0] + self.a2 * self._x[1] + self.gain * u,
-                              self._x[0]])
-            self._x = prior + self.kalman_gain * (y - prior[0])
-        return float(self._x[0])
+        return float(super().update(float(measurement))[0])
 
     @property
     def state(self):
         """The filtered ``(theta_k, theta_{k-1})`` [rad]."""
-        return tuple(self._x)
+        return tuple(float(v[0]) for v in super().state)
 
     def push(self, u):
         """Record the command ``u_k`` sent at this sample [u]."""
-        self._inputs.push(np.array([float(u)]))
+        super().push(float(u))
 
     def predict(self, horizon):
-        """The ``horizon``-step prediction from the filtered state with the inputs already sent."""
-        t1, t2 = self._x
-        for j in range(1, int(horizon) + 1):
-            lag = self.delay - j
-            u = float(self._inputs.lag(lag)[0]) if lag >= 1 else float(self._inputs.lag(1)[0])
-            t1, t2 = self.a1 * t1 + self.a2 * t2 + self.gain * u, t1
-        return t1
+        """The ``horizon``-step prediction [rad] from the filtered state and the inputs sent."""
+        return float(super().predict(int(horizon))[0])

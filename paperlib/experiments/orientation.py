@@ -1,8 +1,10 @@
 """Section 6 of the paper on the simulated robot: orientation steps of the PI loops.
 
-Each run is a physical simulation of :class:`paperlib.robot.VirtualRobot`
-stepped sample by sample by :func:`paperlib.loops.closed_loop`; it has no
-batch form, so the studies loop over loops and seeds.
+Each run is a physical simulation of :class:`paperlib.robot.VirtualRobot`;
+every (loop, seed) of a study is one robot of one
+:class:`paperlib.fleet.RobotFleet`, all stepped in lockstep by
+:func:`paperlib.fleet_loops.fleet_closed_loop`, which gives each run the
+numbers of :func:`paperlib.loops.closed_loop` on its own robot.
 """
 
 import itertools
@@ -12,11 +14,9 @@ import pandas as pd
 
 from .. import paper
 from ..controller import SCHEMES
-from ..loops import closed_loop
+from ..fleet_loops import fleet_closed_loop
 from ..metrics import command_variance, step_metrics_batch
 from ..model import PAPER_MODEL
-from ..observer import ThetaObserver
-from ..robot import VirtualRobot
 from ..tuning import SIMC_INTEGRAL_FACTOR, integrating_gain, simc_integral_gain
 
 __all__ = ["best_settling", "robot_gain_sweep", "robot_trials"]
@@ -27,9 +27,10 @@ def robot_trials(gains, seeds, params=None, setpoint=paper.STEP_SETPOINT_RAD,
                  disturbance_time=None, *, process_std=0.002):
     """Set-point steps of several loops on the VirtualRobot, each over several camera seeds.
 
-    A loop over loops and seeds: each run is a physical simulation stepped
-    sample by sample (:func:`paperlib.loops.closed_loop` on a fresh
-    :class:`paperlib.robot.VirtualRobot`), which has no batch form.
+    Each run is :func:`paperlib.loops.closed_loop` on a fresh
+    :class:`paperlib.robot.VirtualRobot` with that seed; all of them are
+    simulated at once, one robot of a :class:`paperlib.fleet.RobotFleet` per
+    run (:func:`paperlib.fleet_loops.fleet_closed_loop`).
 
     Parameters
     ----------
@@ -67,39 +68,44 @@ def robot_trials(gains, seeds, params=None, setpoint=paper.STEP_SETPOINT_RAD,
     runs : dict
         ``{(label, seed): closed_loop DataFrame}``.
     """
+    return _trials(gains, seeds, params, setpoint, duration, model, disturbance,
+                   disturbance_time, process_std, keep_runs=True)
+
+
+def _trials(gains, seeds, params, setpoint, duration, model, disturbance, disturbance_time,
+            process_std, keep_runs):
+    """:func:`robot_trials`; ``runs`` is None unless ``keep_runs``."""
     if not isinstance(gains, pd.DataFrame) or not {"scheme", "kp", "ki"} <= set(gains.columns):
         raise ValueError("gains must be a DataFrame with columns scheme, kp, ki (and optionally "
                          "horizon, label), e.g. pd.DataFrame([best_none, best_predictor]).")
     seeds = [int(s) for s in np.atleast_1d(seeds)]
     if not seeds:
         raise ValueError("seeds is empty; give at least one camera seed.")
-    rows, runs = [], {}
+    trials = []                                  # (label, scheme, kp, ki, horizon) per trial
     for _, g in gains.iterrows():
         scheme = str(g["scheme"])
         label = str(g["label"]) if "label" in g and pd.notna(g["label"]) else scheme
         h = g.get("horizon", None)
         h = None if scheme == "none" or h is None or pd.isna(h) else int(h)
-        for seed in seeds:
-            robot = VirtualRobot(params, seed=seed)
-            observer = None
-            if scheme == "observer":
-                observer = ThetaObserver(model, measurement_std=robot.params.heading_noise_rad,
-                                         process_std=process_std)
-            df = closed_loop(robot, float(g["kp"]), float(g["ki"]),
-                             "predictor" if observer is not None else scheme, horizon=h,
-                             model=model, setpoint=setpoint, duration=duration,
-                             disturbance=disturbance, disturbance_time=disturbance_time,
-                             seed=seed, observer=observer)
-            t, y = df["t"].to_numpy(), df["theta_true"].to_numpy()
-            end = np.inf
-            if disturbance:
-                end = duration / 2 if disturbance_time is None else float(disturbance_time)
-            m = step_metrics_batch(t, y[:, None], setpoint, end=end).iloc[0]
-            rows.append({"label": label, "scheme": scheme, "seed": seed, "kp": float(g["kp"]),
-                         "ki": float(g["ki"]), "horizon": h, **m.to_dict(),
-                         "command_variance": float(command_variance(
-                             t, df["u"].to_numpy(), start=duration / 3)[0])})
-            runs[(label, seed)] = df
+        trials += [(label, scheme, float(g["kp"]), float(g["ki"]), h, seed) for seed in seeds]
+    label, scheme, kp, ki, horizon, seed = (list(v) for v in zip(*trials, strict=True))
+    run = fleet_closed_loop(kp, ki, scheme, horizon=[np.nan if h is None else h for h in horizon],
+                            seeds=seed, params=params, model=model, setpoint=setpoint,
+                            duration=duration, disturbance=disturbance,
+                            disturbance_time=disturbance_time, process_std=process_std)
+    end = np.inf
+    if disturbance:
+        end = duration / 2 if disturbance_time is None else float(disturbance_time)
+    rows = []
+    for i in range(len(trials)):
+        # one response at a time, as closed_loop's callers measure it (same sums, same bits)
+        y = np.ascontiguousarray(run.theta_true[:, i])
+        m = step_metrics_batch(run.t, y[:, None], setpoint, end=end).iloc[0]
+        rows.append({"label": label[i], "scheme": scheme[i], "seed": seed[i], "kp": kp[i],
+                     "ki": ki[i], "horizon": horizon[i], **m.to_dict(),
+                     "command_variance": float(command_variance(
+                         run.t, np.ascontiguousarray(run.u[:, i]), start=duration / 3)[0])})
+    runs = {(label[i], seed[i]): run.frame(i) for i in range(len(trials))} if keep_runs else None
     return pd.DataFrame(rows), runs
 
 
@@ -168,8 +174,8 @@ def robot_gain_sweep(kp_grid, seeds, schemes=("none", "predictor"), horizons=(No
             for (sc, h), f, kp in itertools.product(loops, factors, kp_grid)]
     gains = pd.DataFrame(rows)
     gains["label"] = gains.index.astype(str)         # one robot_trials label per loop
-    trials, _ = robot_trials(gains, seeds, params=params, setpoint=setpoint, duration=duration,
-                             model=model)
+    trials, _ = _trials(gains, seeds, params, setpoint, duration, model, 0.0, None, 0.002,
+                        keep_runs=False)
     trials["horizon"] = trials["horizon"].fillna(0).astype(int)
     by = trials.groupby("label", sort=False)
     table = gains.set_index("label").assign(
