@@ -8,6 +8,7 @@ from paperlib.observer import (
     ObserverPredictor,
     RecursivePredictor,
     ThetaObserver,
+    ThetaObserverBatch,
     camera_noise_std,
     predict_record,
     steady_state_gain,
@@ -184,3 +185,57 @@ def test_theta_observer_refuses_bad_input():
         steady_state_gain(1.564, -0.564, -1.0, 0.02)
     with pytest.raises(ValueError, match="RobotModel"):
         ThetaObserver("eq5")
+
+
+def _theta_filter_reference(y, u, horizon, a1, a2, g, d, gain):
+    """The theta-line filter and prediction written out with floats, one case."""
+    x0 = x1 = None
+    sent = []
+    filtered, predicted = [], []
+    for k in range(len(y)):
+        if x0 is None:
+            x0 = x1 = float(y[k])
+        else:
+            acting = sent[-d] if len(sent) >= d else 0.0
+            prior = a1 * x0 + a2 * x1 + g * acting
+            x0, x1 = prior + gain[0] * (y[k] - prior), x0 + gain[1] * (y[k] - prior)
+        t1, t2 = x0, x1
+        for j in range(1, horizon + 1):
+            lag = max(d - j, 1)
+            u_j = sent[-lag] if len(sent) >= lag else 0.0
+            t1, t2 = a1 * t1 + a2 * t2 + g * u_j, t1
+        filtered.append(x0)
+        predicted.append(t1)
+        sent.append(float(u[k]))
+    return np.array(filtered), np.array(predicted)
+
+
+def test_batched_theta_observer_is_the_one_case_observer_per_case():
+    rng = np.random.default_rng(4)
+    horizons = np.array([0, 3, 7, 8, 10])              # past Dm: the last command held
+    n = horizons.size
+    y = np.cumsum(0.03 * rng.standard_normal((200, n)), axis=0)
+    u = 0.1 * rng.standard_normal((200, n))
+    batch = ThetaObserverBatch(PAPER_MODEL, n, measurement_std=0.02, process_std=0.005)
+    single = [ThetaObserver(PAPER_MODEL, measurement_std=0.02, process_std=0.005)
+              for _ in range(n)]
+    got_f, got_p = [], []
+    for k in range(len(y)):
+        got_f.append(batch.update(y[k]))
+        got_p.append(batch.predict(horizons))
+        batch.push(u[k])
+        for i, obs in enumerate(single):
+            assert obs.update(y[k, i]) == got_f[-1][i]
+            assert obs.predict(horizons[i]) == got_p[-1][i]
+            obs.push(u[k, i])
+    assert batch.state[0].tolist() == [obs.state[0] for obs in single]
+    o = single[0]
+    for i, h in enumerate(horizons):
+        ref_f, ref_p = _theta_filter_reference(y[:, i], u[:, i], int(h), o.a1, o.a2, o.gain,
+                                               o.delay, o.kalman_gain)
+        np.testing.assert_array_equal(np.array(got_f)[:, i], ref_f)
+        np.testing.assert_array_equal(np.array(got_p)[:, i], ref_p)
+    with pytest.raises(ValueError, match="n_cases"):
+        ThetaObserverBatch(PAPER_MODEL, 0)
+    with pytest.raises(ValueError, match="whole number"):
+        batch.predict(2.5)
