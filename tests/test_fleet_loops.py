@@ -97,7 +97,11 @@ def test_the_batch_exercises_what_it_claims_to(batch):
                                   batch.frame(3), check_exact=True)
 
 
-def test_robot_trials_equal_per_run_closed_loops():
+@pytest.mark.parametrize("fleet_from", [1, 1000])     # one fleet batch; one robot per run
+def test_robot_trials_equal_per_run_closed_loops(monkeypatch, fleet_from):
+    from paperlib.experiments import orientation
+
+    monkeypatch.setattr(orientation, "FLEET_MIN_RUNS", fleet_from)
     gains = pd.DataFrame({"scheme": ["none", "predictor", "smith", "observer"],
                           "kp": [0.012, 0.03, 0.03, 0.03], "ki": [1e-5, 3e-5, 2e-5, 3e-5],
                           "horizon": [np.nan, 6, np.nan, 7], "label": ["a", "b", "c", "d"]})
@@ -112,7 +116,7 @@ def test_robot_trials_equal_per_run_closed_loops():
         ref = _reference(g.scheme, row.seed, g.kp, g.ki, h, 0.003, 2.5)
         got = runs[(row.label, row.seed)]
         np.testing.assert_array_equal(got["theta_true"], ref["theta_true"])
-        assert got.attrs == ref.attrs
+        assert list(got.columns) == list(ref.columns) and got.attrs == ref.attrs
         m = metrics.step_metrics_batch(ref["t"], ref["theta_true"].to_numpy()[:, None],
                                        ref["setpoint"].iloc[0], end=2.5).iloc[0]
         for name in ("rise_time", "settling_time", "overshoot", "iae", "final_error"):

@@ -1,10 +1,11 @@
 """Section 6 of the paper on the simulated robot: orientation steps of the PI loops.
 
-Each run is a physical simulation of :class:`paperlib.robot.VirtualRobot`;
-every (loop, seed) of a study is one robot of one
-:class:`paperlib.fleet.RobotFleet`, all stepped in lockstep by
-:func:`paperlib.fleet_loops.fleet_closed_loop`, which gives each run the
-numbers of :func:`paperlib.loops.closed_loop` on its own robot.
+Each run is a physical simulation of :class:`paperlib.robot.VirtualRobot`.
+A study of many runs steps every (loop, seed) as one robot of one
+:class:`paperlib.fleet.RobotFleet`, all in lockstep
+(:func:`paperlib.fleet_loops.fleet_closed_loop`), which gives each run the
+numbers of :func:`paperlib.loops.closed_loop` on its own robot; a study of
+fewer than :data:`FLEET_MIN_RUNS` runs runs them one by one, which is then faster.
 """
 
 import itertools
@@ -15,11 +16,21 @@ import pandas as pd
 from .. import paper
 from ..controller import SCHEMES
 from ..fleet_loops import fleet_closed_loop
+from ..loops import closed_loop
 from ..metrics import command_variance, step_metrics_batch
 from ..model import PAPER_MODEL
+from ..observer import ThetaObserver
+from ..robot import VirtualRobot
 from ..tuning import SIMC_INTEGRAL_FACTOR, integrating_gain, simc_integral_gain
 
-__all__ = ["best_settling", "robot_gain_sweep", "robot_trials"]
+__all__ = ["FLEET_MIN_RUNS", "best_settling", "robot_gain_sweep", "robot_trials"]
+
+#: Fewest runs that :func:`robot_trials` steps as one fleet. The fleet's numpy
+#: steps cost about as much for one robot as for a hundred (27 integration steps
+#: of some 35 array operations per sample), a run on its own robot costs its
+#: loop's whole time, so below about 16 runs (``benchmarks/bench_robot.py``)
+#: one robot at a time is faster; both give the same runs.
+FLEET_MIN_RUNS = 16
 
 
 def robot_trials(gains, seeds, params=None, setpoint=paper.STEP_SETPOINT_RAD,
@@ -28,9 +39,11 @@ def robot_trials(gains, seeds, params=None, setpoint=paper.STEP_SETPOINT_RAD,
     """Set-point steps of several loops on the VirtualRobot, each over several camera seeds.
 
     Each run is :func:`paperlib.loops.closed_loop` on a fresh
-    :class:`paperlib.robot.VirtualRobot` with that seed; all of them are
-    simulated at once, one robot of a :class:`paperlib.fleet.RobotFleet` per
-    run (:func:`paperlib.fleet_loops.fleet_closed_loop`).
+    :class:`paperlib.robot.VirtualRobot` with that seed. From
+    :data:`FLEET_MIN_RUNS` runs on they are simulated at once, one robot of a
+    :class:`paperlib.fleet.RobotFleet` per run
+    (:func:`paperlib.fleet_loops.fleet_closed_loop`: the same robot motion and
+    metrics bit for bit; ``u`` of a predictor loop to a rounding error).
 
     Parameters
     ----------
@@ -89,24 +102,48 @@ def _trials(gains, seeds, params, setpoint, duration, model, disturbance, distur
         h = None if scheme == "none" or h is None or pd.isna(h) else int(h)
         trials += [(label, scheme, float(g["kp"]), float(g["ki"]), h, seed) for seed in seeds]
     label, scheme, kp, ki, horizon, seed = (list(v) for v in zip(*trials, strict=True))
-    run = fleet_closed_loop(kp, ki, scheme, horizon=[np.nan if h is None else h for h in horizon],
-                            seeds=seed, params=params, model=model, setpoint=setpoint,
-                            duration=duration, disturbance=disturbance,
-                            disturbance_time=disturbance_time, process_std=process_std)
+    kw = dict(params=params, model=model, setpoint=setpoint, duration=duration,
+              disturbance=disturbance, disturbance_time=disturbance_time,
+              process_std=process_std)
+    if len(trials) >= FLEET_MIN_RUNS:
+        run = fleet_closed_loop(kp, ki, scheme, seeds=seed, **kw,
+                                horizon=[np.nan if h is None else h for h in horizon])
+        t = run.t
+        # contiguous copies: a response's sums then run as on a closed_loop column (same bits)
+        heading = [np.ascontiguousarray(run.theta_true[:, i]) for i in range(len(trials))]
+        command = [np.ascontiguousarray(run.u[:, i]) for i in range(len(trials))]
+        frames = [run.frame(i) for i in range(len(trials))] if keep_runs else None
+    else:
+        frames = [_single_run(*trial, **kw) for trial in trials]
+        t = frames[0]["t"].to_numpy()
+        heading = [df["theta_true"].to_numpy() for df in frames]
+        command = [df["u"].to_numpy() for df in frames]
     end = np.inf
     if disturbance:
         end = duration / 2 if disturbance_time is None else float(disturbance_time)
     rows = []
     for i in range(len(trials)):
-        # one response at a time, as closed_loop's callers measure it (same sums, same bits)
-        y = np.ascontiguousarray(run.theta_true[:, i])
-        m = step_metrics_batch(run.t, y[:, None], setpoint, end=end).iloc[0]
+        m = step_metrics_batch(t, heading[i][:, None], setpoint, end=end).iloc[0]
         rows.append({"label": label[i], "scheme": scheme[i], "seed": seed[i], "kp": kp[i],
                      "ki": ki[i], "horizon": horizon[i], **m.to_dict(),
                      "command_variance": float(command_variance(
-                         run.t, np.ascontiguousarray(run.u[:, i]), start=duration / 3)[0])})
-    runs = {(label[i], seed[i]): run.frame(i) for i in range(len(trials))} if keep_runs else None
+                         t, command[i], start=duration / 3)[0])})
+    runs = {(label[i], seed[i]): frames[i] for i in range(len(trials))} if keep_runs else None
     return pd.DataFrame(rows), runs
+
+
+def _single_run(label, scheme, kp, ki, horizon, seed, *, params, model, setpoint, duration,
+                disturbance, disturbance_time, process_std):
+    """One trial on its own VirtualRobot (:func:`paperlib.loops.closed_loop`)."""
+    robot = VirtualRobot(params, seed=seed)
+    observer = None
+    if scheme == "observer":
+        observer = ThetaObserver(model, measurement_std=robot.params.heading_noise_rad,
+                                 process_std=process_std)
+    return closed_loop(robot, kp, ki, "predictor" if observer is not None else scheme,
+                       horizon=horizon, model=model, setpoint=setpoint, duration=duration,
+                       disturbance=disturbance, disturbance_time=disturbance_time, seed=seed,
+                       observer=observer)
 
 
 def robot_gain_sweep(kp_grid, seeds, schemes=("none", "predictor"), horizons=(None,),
