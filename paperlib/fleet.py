@@ -150,6 +150,8 @@ class RobotFleet:
         self._vw = np.zeros((2, self.n))       # forward speed [m/s], yaw rate [rad/s]
         self._rim = np.zeros((2, self.n))      # right, left servo set-points after the lag [m/s]
         self._cmd = np.zeros((2, self.n))      # right, left rim speeds commanded [m/s]
+        self._cmd_share = np.zeros((2, self.n))
+        self._force = np.zeros((2, self.n))
         self._torque = zeros.copy()
         self._tick = 0
         self.k = 0
@@ -214,9 +216,12 @@ class RobotFleet:
         end = self._tick + self._period_ticks
         # far from every wall for the whole period: skip the per-tick wall check
         self._walls_far = self._far_from_walls()
+        if self._walls_far:
+            self._contact[:] = False
         while self._tick < end:
             while self._commands and self._commands[0][0] <= self._tick:
                 self._cmd = self._commands.popleft()[1]
+                self._cmd_share = self._cmd * (1 - self._servo_decay)
             self._integrate()
             self._tick += 1
             if self._tick == self._next_frame:
@@ -233,26 +238,38 @@ class RobotFleet:
 
     # -- the simulation (operation for operation as VirtualRobot) ------------------------
     def _integrate(self):
-        # rows of the stacked arrays: 0 = right wheel / forward speed, 1 = left wheel / yaw rate
-        a = self._servo_decay
-        rim = self._rim * a + self._cmd * (1 - a)
-        mean = 0.5 * (self._rim + rim)
+        # rows of the stacked arrays: 0 = right wheel / forward speed, 1 = left wheel / yaw rate;
+        # in-place where VirtualRobot builds a new value: the same operations, fewer arrays
+        rim_old = self._rim
+        rim = rim_old * self._servo_decay
+        rim += self._cmd_share                      # cmd (1 - a), set when a command arrives
+        mean = rim_old + rim
+        mean *= 0.5
         self._rim = rim
-        force = np.empty_like(mean)
-        force[0] = self._drive_gain * (mean[0] + mean[1])
-        force[1] = self._turn_arm * (mean[1] - mean[0]) + self._torque
+        force = self._force
+        np.add(mean[0], mean[1], out=force[0])
+        force[0] *= self._drive_gain
+        np.subtract(mean[1], mean[0], out=force[1])
+        force[1] *= self._turn_arm
+        force[1] += self._torque
         vw = _first_order(self._vw, force, self._coulomb, self._damping, self._decay,
                           self._one_minus_decay, self._coulomb_full, self._damping_full,
                           self._one_minus_decay_full)
-        mid = 0.5 * (self._vw + vw)                 # v_mid (row 0); half the yaw rate sum
-        turned = self._h * mid[1]
-        theta_mid = self._theta + 0.5 * turned
-        self._theta = self._theta + turned
-        step = self._h * mid[0]
-        self._X = self._X + step * np.cos(theta_mid)
-        self._Y = self._Y + step * np.sin(theta_mid)
+        mid = self._vw + vw
+        mid *= 0.5                                  # v_mid (row 0); half the yaw rate sum
+        mid *= self._h                              # step (row 0) and turned (row 1)
+        theta_mid = mid[1] * 0.5
+        theta_mid += self._theta
+        self._theta = self._theta + mid[1]
+        along = np.cos(theta_mid)
+        along *= mid[0]
+        self._X += along
+        along = np.sin(theta_mid, out=along)
+        along *= mid[0]
+        self._Y += along
         self._vw = vw
-        self._walls()
+        if not self._walls_far:
+            self._walls()
 
     def _half_extent(self, theta):
         return 0.5 * self.params.size * (np.abs(np.cos(theta)) + np.abs(np.sin(theta)))
@@ -273,9 +290,6 @@ class RobotFleet:
                     and self._Y.min() >= r and self._Y.max() <= self._height_m - r)
 
     def _walls(self):
-        if self._walls_far:
-            self._contact[:] = False
-            return
         r = self._max_half_extent
         clear = (r <= self._X) & (self._X <= self._width_m - r) \
             & (r <= self._Y) & (self._Y <= self._height_m - r)
