@@ -102,7 +102,7 @@ student:
 ## Regenerate data/ bit for bit from the simulated robot
 data: venv
 	$(BIN)/python -m paperlib.datasets
-	$(BIN)/python -m paperlib.estimator_studies
+	$(BIN)/python -m paperlib.experiments
 
 benchmarks: venv
 	$(BIN)/python -m pip install --quiet --no-deps -r benchmarks/requirements.txt

@@ -23,7 +23,7 @@ __version__ = "0.1.0"
 __all__ = ["PAPER_MODEL", "RobotModel", "paper", "setup", "versions"]
 
 #: Submodules reachable as attributes after ``import paperlib as pl`` (imported on first use).
-SUBMODULES = ("cases", "checks", "controller", "datasets", "estimator_studies", "experiments",
+SUBMODULES = ("cases", "checks", "controller", "datasets", "experiments",
               "figures", "identify", "loops", "metrics", "model", "paths", "robot", "rootlocus",
               "signals", "stability", "summary", "tuning", "whatif",
               "fleet", "motion", "observer", "path_following", "position")

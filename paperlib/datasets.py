@@ -96,14 +96,20 @@ def step_response(params=None, seed=3, amplitude=15.0, start=8, n=93,
 
 
 def prbs_identification(params=None, seed=1, n=3600, amplitude=10.0, hold=3, initial=None):
-    """Independent PRBS on both wheels, like Fig. 5, for fitting eq. (4).
+    """A PRBS on both wheels, like Fig. 5, for fitting eq. (4).
+
+    The two inputs are not independent: :func:`paperlib.signals.prbs` gives
+    every seed the same maximum-length sequence started at another point, so
+    ``u2`` is ``u1`` shifted (for the shipped record, ``seed=1``: delayed by
+    252 samples, 6.8 s). They are uncorrelated at the lags eq. (4) uses.
 
     Parameters
     ----------
     params : RobotParams, optional
         Robot parameters.
     seed : int
-        Seed of the camera noise and of ``u1``'s PRBS; ``u2`` uses ``seed + 100``.
+        Seed of the camera noise and of ``u1``'s PRBS; ``u2`` uses ``seed + 100``
+        (the same sequence, shifted).
     n : int
         Number of samples (3600 = 97.2 s).
     amplitude : float
@@ -193,8 +199,9 @@ GENERATORS = {"step_response": step_response, "prbs_identification": prbs_identi
               "validation_trajectory": validation_trajectory}
 DESCRIPTIONS = {
     "step_response": "Both wheels step from 0 to 15 at sample 8 (t = 0.216 s); 2.5 s (Fig. 4).",
-    "prbs_identification": "Independent PRBS of amplitude 10 on u1 and u2, each bit held for "
-                           "3 samples; 97.2 s from the middle of the field (Fig. 5).",
+    "prbs_identification": "PRBS of amplitude 10 on u1 and u2, each bit held for 3 samples: "
+                           "one maximum-length sequence, u2 = u1 delayed by 252 samples "
+                           "(6.8 s); 97.2 s from the middle of the field (Fig. 5).",
     "validation_trajectory": "Steered through way-points across the field by a slow "
                              "proportional heading law; 27 s (Fig. 9).",
 }

@@ -1,10 +1,14 @@
-"""Signals: PRBS (a maximum-length sequence), steps, scripted manoeuvres, and a
-counter-based Gaussian noise generator for batches of closed loops."""
+"""Signals: PRBS (a maximum-length sequence), steps, scripted manoeuvres, the
+autocorrelation and power spectrum of an input, and a counter-based Gaussian noise
+generator for batches of closed loops."""
+
+from dataclasses import dataclass
 
 import numpy as np
 from scipy import signal
 
-__all__ = ["gaussian_noise", "noise_keys", "noise_pair", "piecewise", "prbs", "step"]
+__all__ = ["InputSpectrum", "gaussian_noise", "input_spectrum", "noise_keys", "noise_pair",
+           "piecewise", "prbs", "step"]
 
 
 def prbs(n, amplitude, hold=1, seed=0):
@@ -60,6 +64,66 @@ def step(n, amplitude, start=0):
     u[int(start):] = amplitude
     return u
 
+
+
+@dataclass(frozen=True)
+class InputSpectrum:
+    """An input with its normalised autocorrelation and power spectrum (:func:`input_spectrum`).
+
+    Attributes
+    ----------
+    t : numpy.ndarray
+        Sample times [s].
+    u : numpy.ndarray
+        The input [command units].
+    lag : numpy.ndarray
+        Lags of the autocorrelation [s].
+    autocorrelation : numpy.ndarray
+        Autocorrelation of the mean-removed input, 1 at lag 0.
+    frequency : numpy.ndarray
+        Frequencies of the spectrum [Hz], above 0.
+    power_db : numpy.ndarray
+        One-sided periodogram [dB re its largest value].
+    """
+
+    t: np.ndarray
+    u: np.ndarray
+    lag: np.ndarray
+    autocorrelation: np.ndarray
+    frequency: np.ndarray
+    power_db: np.ndarray
+
+
+def input_spectrum(u, dt, max_lag=40):
+    """Normalised autocorrelation and periodogram of an input (why a PRBS excites, a step not).
+
+    Parameters
+    ----------
+    u : array_like
+        The input [command units], at least ``max_lag + 2`` samples, not constant.
+    dt : float
+        Sampling time [s].
+    max_lag : int
+        Largest lag of the autocorrelation [samples].
+
+    Returns
+    -------
+    InputSpectrum
+    """
+    x = np.asarray(u, dtype=float)
+    if x.ndim != 1 or len(x) < max_lag + 2 or not np.isfinite(x).all():
+        raise ValueError(f"u must be a finite 1-D signal of at least max_lag + 2 = {max_lag + 2} "
+                         "samples.")
+    if not (np.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt must be a positive sampling time in seconds, got {dt!r}.")
+    c = x - x.mean()
+    if not c.any():
+        raise ValueError("u is constant: its autocorrelation is undefined; pass a varying input.")
+    r = signal.correlate(c, c, mode="full", method="fft")[len(c) - 1:len(c) + max_lag]
+    f, p = signal.periodogram(x, fs=1 / dt, detrend="constant")
+    db = 10 * np.log10(np.maximum(p[1:], 1e-300) / p[1:].max())
+    return InputSpectrum(np.arange(len(x)) * dt, x, np.arange(max_lag + 1) * dt, r / r[0],
+                         f[1:], db)
 
 def piecewise(segments, dt):
     """Commands held constant over segments, for scripted manoeuvres.

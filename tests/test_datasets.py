@@ -135,3 +135,10 @@ def test_to_csv_bytes_refuses_fractional_pixels():
     data.loc[3, "x"] = 10.5
     with pytest.raises(DataError, match="whole numbers"):
         datasets.to_csv_bytes(data)
+
+
+def test_the_shipped_prbs_inputs_are_one_sequence_shifted_as_described():
+    data = datasets.load("prbs_identification")
+    u1, u2 = data["u1"].to_numpy(), data["u2"].to_numpy()
+    assert np.array_equal(u2[252:], u1[:-252])
+    assert "delayed by 252 samples" in datasets.metadata("prbs_identification")["description"]

@@ -47,7 +47,9 @@ def test_fig05_and_the_prbs_spectra():
     fig = figures.fig5(data)
     assert len(fig.axes) == 3 and fig.axes[2].get_xlim()[1] <= 30.0
     u = signals.prbs(512, 10, hold=3, seed=0)
-    fig = figures.plot_prbs_vs_step_spectra(u, signals.step(512, 10, start=256), paper.DT)
+    step = signals.step(512, 10, start=256)
+    fig = figures.plot_prbs_vs_step_spectra(signals.input_spectrum(u, paper.DT),
+                                            signals.input_spectrum(step, paper.DT))
     assert len(fig.axes) == 3 and len(fig.axes[1].lines) == 2
 
 

@@ -5,6 +5,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from paperlib import signals
 from paperlib.signals import prbs, step
 
 
@@ -61,3 +62,25 @@ def test_step():
         step(10, 1.0, start=10)
     with pytest.raises(ValueError, match="positive number of samples"):
         step(0, 1.0)
+
+
+def test_input_spectrum_tells_a_prbs_from_a_step():
+    dt = 0.027
+    held = signals.input_spectrum(signals.prbs(4096, 10.0, hold=3, seed=0), dt, max_lag=20)
+    step = signals.input_spectrum(signals.step(4096, 10.0, start=2048), dt, max_lag=20)
+    assert held.autocorrelation[0] == step.autocorrelation[0] == 1.0
+    # a bit held h samples: the autocorrelation falls linearly to about 0 at lag h
+    np.testing.assert_allclose(held.autocorrelation[1:3], [2 / 3, 1 / 3], atol=0.05)
+    assert np.abs(held.autocorrelation[3:]).max() < 0.05
+    assert step.autocorrelation.min() > 0.9            # a step stays correlated with itself
+    np.testing.assert_allclose(held.lag[[0, -1]], [0.0, 20 * dt])
+    assert held.power_db.max() == 0.0 and (held.frequency > 0).all()
+
+
+def test_input_spectrum_refuses_what_it_cannot_analyse():
+    with pytest.raises(ValueError, match="constant"):
+        signals.input_spectrum(np.ones(100), 0.027)
+    with pytest.raises(ValueError, match="at least"):
+        signals.input_spectrum(np.arange(10.0), 0.027)
+    with pytest.raises(ValueError, match="dt"):
+        signals.input_spectrum(np.arange(100.0), 0.0)

@@ -1,12 +1,12 @@
 """Section 3 of the paper on the simulated robot: identification studies.
 
 Each function runs a small, seeded study on :class:`paperlib.robot.VirtualRobot`
-and returns a tidy table; notebooks 02 and 03 print and plot them.
+and returns a tidy table; notebooks 02 and 05 print and plot them (the sampling-time
+rule is in :mod:`paperlib.experiments.sampling_time`, the camera-noise studies in
+:mod:`~paperlib.experiments.camera_noise` and :mod:`~paperlib.experiments.robot_effects`).
 
 * :func:`delay_vs_noise` - the dead time read off simulated step responses
   at several camera noise levels (Fig. 4).
-* :func:`fast_sampled_record`, :func:`sampling_time_study` - the sampling-time
-  rule of the paper's ref. [10] on a fast-sampled, noiseless record.
 * :func:`open_closed_loop_study` - consideration 1 of section 3.1: the bias
   of estimates from closed-loop data.
 * :func:`excitation_study` - considerations 2 and 3: the amplitude of the PRBS
@@ -23,16 +23,15 @@ from scipy import signal
 from .. import paper
 from ..checks import COLUMNS, check_positive, check_seeds
 from ..datasets import prbs_identification, step_response
-from ..identify import estimate_delay, fit_els, fit_ls, sampling_time_check
+from ..identify import estimate_delay, fit_els, fit_ls
 from ..model import OUTPUTS, RobotModel
 from ..robot import DEFAULT_PARAMS, RobotParams, VirtualRobot
 from ..signals import prbs
 
 __all__ = ["ESTIMATORS", "WALL_FREE_SCALE", "calibration_check", "add_position_noise",
            "compare_coefficients", "delay_noise_summary", "delay_vs_noise", "disturbance_torque",
-           "excitation_study", "excitation_summary", "fast_sampled_record", "heading_loop",
-           "open_closed_loop_study", "prbs_run", "sampling_time_study", "speed_gain",
-           "turn_gain"]
+           "excitation_study", "excitation_summary", "heading_loop", "open_closed_loop_study",
+           "prbs_run", "speed_gain", "turn_gain"]
 
 #: Estimators compared by the studies.
 ESTIMATORS = {"ls": fit_ls, "els": fit_els}
@@ -149,108 +148,6 @@ def delay_noise_summary(table, delay=paper.DELAY):
     return pd.DataFrame({"mean_ms": g["ms"].mean(), "std_ms": g["ms"].std(ddof=0),
                          "min_d": g["delay"].min(), "max_d": g["delay"].max(),
                          "share_d_exact": g["exact"].mean(), "share_within_1": g["near"].mean()})
-
-
-# --------------------------------------------------------------------------- sampling time
-def fast_sampled_record(dt_fast=0.003, duration=30.0, amplitude=10.0, hold_s=0.081, seed=1,
-                        params=None):
-    """A fast-sampled, noiseless record of the robot under PRBS, with its velocities.
-
-    The robot is run with a control period and camera frame period of
-    ``dt_fast``, no camera noise, a camera resolution 100 times finer (so the
-    whole-pixel rounding does not corrupt the differences) and walls far
-    away. The inputs are two independent PRBS whose bits last ``hold_s``
-    seconds (the shipped identification data: 3 samples of 27 ms).
-
-    Parameters
-    ----------
-    dt_fast : float
-        Fast sampling time [s], a whole multiple of the robot's 1 ms
-        integration step (3 ms: nine samples per 27 ms).
-    duration : float
-        Record length [s].
-    amplitude : float
-        PRBS level [command units].
-    hold_s : float
-        Duration of a PRBS bit [s].
-    seed : int
-        Seed of ``u1``'s PRBS (``u2`` uses ``seed + 100``).
-    params : RobotParams, optional
-        Robot parameters the fast record starts from.
-
-    Returns
-    -------
-    pandas.DataFrame
-        Columns ``t, u1, u2, x, y, theta`` (x, y in the robot's normal pixels)
-        and ``speed`` [m/s, forward speed] and ``yaw_rate`` [rad/s], the
-        backward differences of the pose (NaN in row 0).
-    """
-    params = _params(params)
-    dt_fast = check_positive(dt_fast, "dt_fast", "seconds")
-    duration = check_positive(duration, "duration", "seconds")
-    n = int(round(duration / dt_fast))
-    hold = max(1, int(round(hold_s / dt_fast)))
-    fine = 100.0
-    fast = params.with_changes(
-        control_period=dt_fast, frame_rate=1.0 / dt_fast, frame_phase=0.0,
-        position_noise_px=0.0, heading_noise_rad=0.0,
-        px_per_m_x=params.px_per_m_x * fine, px_per_m_y=params.px_per_m_y * fine,
-        field_width_px=params.field_width_px * fine * WALL_FREE_SCALE,
-        field_height_px=params.field_height_px * fine * WALL_FREE_SCALE)
-    robot = VirtualRobot(fast, seed=seed)
-    data = robot.run(prbs(n, amplitude, hold=hold, seed=seed),
-                     prbs(n, amplitude, hold=hold, seed=seed + 100))
-    theta = data["theta"].to_numpy()
-    vx = np.diff(data["x"].to_numpy()) / fast.px_per_m_x / dt_fast
-    vy = np.diff(data["y"].to_numpy()) / fast.px_per_m_y / dt_fast
-    speed = vx * np.cos(theta[:-1]) + vy * np.sin(theta[:-1])
-    data["x"] /= fine
-    data["y"] /= fine
-    data["speed"] = np.r_[np.nan, speed]
-    data["yaw_rate"] = np.r_[np.nan, np.diff(theta) / dt_fast]
-    data.attrs["dt_fast"] = dt_fast
-    return data
-
-
-def sampling_time_study(record, signals=("speed", "yaw_rate"), T=paper.DT):
-    """The sampling-time rule of ref. [10] on the velocities of a fast record.
-
-    The rule needs a stationary output: the positions of eq. (4) integrate
-    the velocities (their autocorrelation does not decay within a record),
-    so it is applied to the forward speed and the yaw rate.
-
-    Parameters
-    ----------
-    record : pandas.DataFrame
-        Output of :func:`fast_sampled_record` (``attrs["dt_fast"]`` set).
-    signals : sequence of str
-        Columns to check.
-    T : float
-        The sampling time to judge [s] (the paper's 27 ms).
-
-    Returns
-    -------
-    checks : dict
-        Column name -> :class:`paperlib.identify.SamplingTimeCheck`.
-    table : pandas.DataFrame
-        Index the columns plus ``"all"`` (tau_m the smallest of them); columns
-        ``tau_linear_ms``, ``tau_squared_ms``, ``tau_m_ms``, ``T_min_ms``,
-        ``T_max_ms`` and ``accepts_T`` (``T`` inside the band).
-    """
-    if "dt_fast" not in record.attrs:
-        raise ValueError("record has no attrs['dt_fast']; make it with fast_sampled_record().")
-    dt_fast = record.attrs["dt_fast"]
-    checks = {name: sampling_time_check(record[name].to_numpy()[1:], dt_fast)
-              for name in signals}
-    rows = {name: (c.tau_linear, c.tau_squared, c.tau_m) for name, c in checks.items()}
-    tau_all = min(c.tau_m for c in checks.values())
-    rows["all"] = (np.nan, np.nan, tau_all)
-    table = pd.DataFrame.from_dict(rows, orient="index",
-                                   columns=["tau_linear_ms", "tau_squared_ms", "tau_m_ms"]) * 1000
-    table["T_min_ms"] = table["tau_m_ms"] / 20
-    table["T_max_ms"] = table["tau_m_ms"] / 10
-    table["accepts_T"] = (table["T_min_ms"] <= 1000 * T) & (1000 * T <= table["T_max_ms"])
-    return checks, table
 
 
 # ---------------------------------------------------------------------- closed vs open loop

@@ -5,7 +5,6 @@ and the three experiments of section 3.1."""
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.ticker import MaxNLocator
-from scipy import signal
 
 from .. import paper
 from ..model import OUTPUTS
@@ -102,17 +101,13 @@ def plot_dead_time_zoom(data, dead_time, column="x", pre_samples=None, band_sigm
     return fig
 
 
-def plot_prbs_vs_step_spectra(prbs_signal, step_signal, dt, max_lag=40):
+def plot_prbs_vs_step_spectra(prbs_spectrum, step_spectrum):
     """Why PRBS: the two signals, their autocorrelations and their power spectra.
 
     Parameters
     ----------
-    prbs_signal, step_signal : array_like
-        Two inputs of the same length [command units].
-    dt : float
-        Sampling time [s].
-    max_lag : int
-        Largest lag of the autocorrelation [samples].
+    prbs_spectrum, step_spectrum : paperlib.signals.InputSpectrum
+        From :func:`paperlib.signals.input_spectrum` of each input.
 
     Returns
     -------
@@ -122,16 +117,10 @@ def plot_prbs_vs_step_spectra(prbs_signal, step_signal, dt, max_lag=40):
         (periodogram, dB re the largest value).
     """
     fig, axes = plt.subplots(1, 3, figsize=(9.5, 2.8))
-    for sig, name, style in ((prbs_signal, "PRBS", "-"), (step_signal, "step", "--")):
-        x = np.asarray(sig, dtype=float)
-        t = np.arange(len(x)) * dt
-        axes[0].step(t, x, where="post", linestyle=style, linewidth=0.8, label=name)
-        c = x - x.mean()
-        r = signal.correlate(c, c, mode="full", method="fft")[len(c) - 1:len(c) + max_lag]
-        axes[1].plot(np.arange(max_lag + 1) * dt, r / r[0], style, label=name)
-        f, p = signal.periodogram(x, fs=1 / dt, detrend="constant")
-        db = 10 * np.log10(np.maximum(p[1:], 1e-300) / p[1:].max())
-        axes[2].plot(f[1:], db, style, linewidth=0.8, label=name)
+    for s, name, style in ((prbs_spectrum, "PRBS", "-"), (step_spectrum, "step", "--")):
+        axes[0].step(s.t, s.u, where="post", linestyle=style, linewidth=0.8, label=name)
+        axes[1].plot(s.lag, s.autocorrelation, style, label=name)
+        axes[2].plot(s.frequency, s.power_db, style, linewidth=0.8, label=name)
     axes[0].set(xlabel="t [s]", ylabel="input [command]", title="signals")
     axes[1].set(xlabel="lag [s]", ylabel="autocorrelation", title="autocorrelation")
     axes[2].set(xlabel="frequency [Hz]", ylabel="power [dB]", title="power spectrum",

@@ -19,7 +19,8 @@ The order of the paper's section 3:
    :func:`ljung_box` judge a model: one-step and free-run fit, residual
    whiteness and residual-input independence with their 95 % bands;
    :func:`validation_residuals`, :func:`whiteness_summary` and
-   :func:`prediction_error_vs_horizon` are the same checks as tables.
+   :func:`prediction_error_vs_horizon` are the same checks as tables;
+   :func:`validation_scores` and :func:`whiteness_table` compare several models.
 6. :func:`delay_scan` and :func:`structure_scan` choose the delay and the
    structure by information criteria and validation error.
 
@@ -31,7 +32,13 @@ from .common import INPUT_FACTOR, NA
 from .delay import delay_samples, estimate_delay
 from .iv import fit_iv, iv_instruments
 from .least_squares import COND_LIMIT, NOISE_TOL, fit_els, fit_ls, spr_margin, spr_margin_history
-from .model_checks import prediction_error_vs_horizon, validation_residuals, whiteness_summary
+from .model_checks import (
+    prediction_error_vs_horizon,
+    validation_residuals,
+    validation_scores,
+    whiteness_summary,
+    whiteness_table,
+)
 from .pem import NOISE_MODELS, fit_pem, reflect_into_unit_circle
 from .regressors import arx_regressors, line_regressors
 from .sampling import SamplingTimeCheck, sampling_time_check
@@ -86,5 +93,7 @@ __all__ = [
     "structure_scan",
     "validate",
     "validation_residuals",
+    "validation_scores",
     "whiteness_summary",
+    "whiteness_table",
 ]

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pandas as pd
-from scipy import linalg, signal
+from scipy import linalg
 
 from ..checks import DataError, check_delay, sampling_time, validate_data
 from ..model import COEFFICIENT_NAMES, OUTPUTS, RobotModel
@@ -348,14 +348,21 @@ def spr_margin(noise, n_grid=4096):
                          "(fit_els or fit_pem with noise='armax').")
     n_grid = check_count(n_grid, "n_grid", 8)
     omega = np.linspace(0.0, np.pi, n_grid)
-    rows = {}
-    for line in table.columns:
-        c = np.r_[1.0, table[line].to_numpy(dtype=float)]
-        _, h = signal.freqz([1.0], c, worN=omega)        # 1 / C(e^jw)
-        values = h.real - 0.5
-        i = int(np.argmin(values))
-        rows[line] = (float(values[i]), float(omega[i]))
-    return pd.DataFrame.from_dict(rows, orient="index", columns=["margin", "omega"])
+    values = _inverse_c_real(table.to_numpy(dtype=float).T, omega) - 0.5
+    i = np.argmin(values, axis=1)
+    return pd.DataFrame({"margin": values[np.arange(len(i)), i], "omega": omega[i]},
+                        index=table.columns)
+
+
+def _inverse_c_real(c, omega):
+    """Re(1 / C(e^jw)) for each row ``c1..cq`` of ``c`` (one row per polynomial) on ``omega``.
+
+    One matrix product for all polynomials and frequencies (scipy's ``freqz`` takes one
+    polynomial at a time).
+    """
+    c = np.atleast_2d(c)
+    powers = np.exp(-1j * np.outer(np.arange(1, c.shape[1] + 1), omega))   # e^{-jkw}
+    return (1.0 / (1.0 + c @ powers)).real
 
 
 def spr_margin_history(history, n_grid=4096):
@@ -391,11 +398,11 @@ def spr_margin_history(history, n_grid=4096):
         raise ValueError("history has no noise coefficients c1..cq: fit with iterations >= 1 "
                          "(iteration 0 is least squares, which has none).")
     lines = list(dict.fromkeys(noise["line"]))
-    rows = {}
-    for iteration, part in noise.groupby("iteration"):
-        table = part.pivot(index="coefficient", columns="line", values="value")
-        table = table.loc[sorted(table.index, key=lambda name: int(name[1:])), lines]
-        rows[iteration] = spr_margin(table, n_grid=n_grid)["margin"]
-    out = pd.DataFrame(rows).T[lines]
-    out.index.name = "iteration"
+    n_grid = check_count(n_grid, "n_grid", 8)
+    wide = noise.pivot(index=["iteration", "line"], columns="coefficient", values="value")
+    order = sorted(wide.columns, key=lambda name: int(name[1:]))
+    values = _inverse_c_real(wide[order].to_numpy(dtype=float), np.linspace(0.0, np.pi, n_grid))
+    margins = pd.Series(values.min(axis=1) - 0.5, index=wide.index)
+    out = margins.unstack("line")[lines]
+    out.columns.name = None
     return out

@@ -1,5 +1,6 @@
-"""Checks of a fitted model against a record: one-step residuals, their whiteness in
-three numbers, and the k-step-ahead prediction error against the horizon."""
+"""Checks of fitted models against a record: one-step residuals, their whiteness in
+three numbers, the k-step-ahead prediction error against the horizon, and the tables that
+compare several models (validation scores, Ljung-Box whiteness on estimation and unseen data)."""
 
 import numpy as np
 import pandas as pd
@@ -7,8 +8,10 @@ from scipy import signal
 
 from ..checks import check_whole_numbers
 from ..model import OUTPUTS, RobotModel
+from .validation import fit_metrics, ljung_box, normalised_autocorrelation, validate
 
-__all__ = ["prediction_error_vs_horizon", "validation_residuals", "whiteness_summary"]
+__all__ = ["prediction_error_vs_horizon", "validation_residuals", "validation_scores",
+           "whiteness_summary", "whiteness_table"]
 
 
 def validation_residuals(model, data, whiten=False):
@@ -123,3 +126,88 @@ def prediction_error_vs_horizon(model, data, horizons):
     table.attrs["samples"] = len(measured)
     return table
 
+
+def validation_scores(models, data, horizon=10):
+    """One-step, k-step and free-run fit of several models on one record.
+
+    Parameters
+    ----------
+    models : mapping of str to RobotModel
+    data : pandas.DataFrame
+        A record the fits never saw (data schema).
+    horizon : int
+        Steps of the k-step prediction [samples].
+
+    Returns
+    -------
+    pandas.DataFrame
+        Index: the model names; columns ``(score, line)`` with scores
+        ``one_step``, ``<horizon>_step`` and ``free_run`` (fit [%], see
+        :func:`paperlib.identify.fit_metrics`).
+    """
+    if not models:
+        raise ValueError("models is empty; give at least one name -> RobotModel.")
+    rows = {}
+    for name, model in models.items():
+        v = validate(model, data)
+        k = fit_metrics(data, model.predict(data, horizon))["fit_percent"]
+        rows[name] = {("one_step", c): v.loc[c, "one_step_fit_percent"] for c in OUTPUTS}
+        rows[name].update({(f"{horizon}_step", c): k.loc[c] for c in OUTPUTS})
+        rows[name].update({("free_run", c): v.loc[c, "free_run_fit_percent"] for c in OUTPUTS})
+    table = pd.DataFrame.from_dict(rows, orient="index")
+    table.columns = pd.MultiIndex.from_tuples(table.columns, names=["score", "line"])
+    return table
+
+
+def whiteness_table(models, validation, lags=20):
+    """Ljung-Box whiteness tests of several models, on the estimation and an unseen record.
+
+    For each model: its own residuals on the estimation record (for ELS and
+    PEM the innovations left by their noise model ``C``; the degrees of
+    freedom lose the ``q`` noise parameters), its raw one-step errors on
+    ``validation``, and, for a model with a noise model, those errors
+    filtered by ``1 / C(q)`` (:func:`validation_residuals`).
+
+    Parameters
+    ----------
+    models : mapping of str to RobotModel
+    validation : pandas.DataFrame
+    lags : int
+        Lags of the test.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Index ``(record, model)`` with records ``estimation``, ``validation
+        raw`` and ``validation 1/C``; columns ``(quantity, line)`` with
+        quantities ``r1`` (lag-1 autocorrelation), ``Q`` (the statistic),
+        ``dof`` and ``p`` (p-value; below 0.05: not white).
+    """
+    if not models:
+        raise ValueError("models is empty; give at least one name -> RobotModel.")
+    sets = []
+    for name, model in models.items():
+        q = 0 if model.noise is None else len(model.noise)
+        sets.append(("estimation", name, model.residuals, q))
+        sets.append(("validation raw", name, validation_residuals(model, validation), 0))
+        if model.noise is not None:
+            sets.append(("validation 1/C", name,
+                         validation_residuals(model, validation, whiten=True), 0))
+    rows = {}
+    for record, name, residuals, q in sets:
+        test = ljung_box(residuals[list(OUTPUTS)], lags=lags, fitted=q)
+        row = {}
+        for c in OUTPUTS:
+            e = residuals[c].to_numpy(dtype=float)
+            e = e[np.isfinite(e)]
+            row[("r1", c)] = normalised_autocorrelation(e - e.mean(), 1)[1]
+            row[("Q", c)] = test.loc[c, "statistic"]
+            row[("dof", c)] = test.loc[c, "dof"]
+            row[("p", c)] = test.loc[c, "p_value"]
+        rows[(record, name)] = row
+    order = {"estimation": 0, "validation raw": 1, "validation 1/C": 2}
+    keys = sorted(rows, key=lambda key: order[key[0]])        # stable: models keep their order
+    table = pd.DataFrame.from_dict({key: rows[key] for key in keys}, orient="index")
+    table.index.names = ["record", "model"]
+    table.columns = pd.MultiIndex.from_tuples(table.columns, names=["quantity", "line"])
+    return table
