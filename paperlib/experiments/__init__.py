@@ -58,7 +58,13 @@ from .identification import (
     turn_gain,
 )
 from .orientation import best_settling, robot_gain_sweep, robot_trials
-from .robot_effects import LAG_VARIANTS, amplitude_study, input_lag_study, walls_study
+from .robot_effects import (
+    LAG_VARIANTS,
+    amplitude_study,
+    considerations_summary,
+    input_lag_study,
+    walls_study,
+)
 from .sampling_time import fast_sampled_record, sampling_time_records, sampling_time_study
 from .stored_studies import (
     STUDIES,
@@ -84,6 +90,7 @@ __all__ = [
     "camera_view",
     "check_studies",
     "compare_coefficients",
+    "considerations_summary",
     "delay_noise_summary",
     "delay_vs_noise",
     "derived_numbers",

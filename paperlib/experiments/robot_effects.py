@@ -11,6 +11,9 @@ camera matters, sees the same motion through many camera records
 * :func:`input_lag_study` asks what smears the dead time over two samples
   (the extra input lag the heading residuals ask for), by switching parts of
   the robot off.
+
+:func:`considerations_summary` reduces the tables of the three considerations
+to what :func:`paperlib.figures.plot_considerations` draws.
 """
 
 from dataclasses import fields
@@ -31,7 +34,8 @@ from .camera_noise import (
 )
 from .identification import speed_gain, turn_gain
 
-__all__ = ["LAG_VARIANTS", "amplitude_study", "input_lag_study", "walls_study"]
+__all__ = ["LAG_VARIANTS", "amplitude_study", "considerations_summary", "input_lag_study",
+           "walls_study"]
 
 
 def amplitude_study(amplitudes=(3.0, 10.0, 30.0), seeds=range(10), methods=("ls", "els", "pem"),
@@ -192,3 +196,35 @@ def input_lag_study(variants=None, n=1200, seed=1, delay=8, params=None):
                      - information_criteria(e1[first:], len(one))["bic"]})
     return pd.DataFrame(rows).set_index("variant")
 
+
+def considerations_summary(loop, amplitude, walls):
+    """The three considerations of section 3.1 reduced to what their figure shows.
+
+    Parameters
+    ----------
+    loop : pandas.DataFrame
+        :func:`paperlib.experiments.open_closed_loop_study`.
+    amplitude : pandas.DataFrame
+        :func:`amplitude_study`.
+    walls : pandas.DataFrame
+        :func:`walls_study`.
+
+    Returns
+    -------
+    dict of str to pandas.DataFrame
+        ``"loop"``: index ``(method, seed)``, columns ``open``, ``closed``
+        (turn-gain error, relative); ``"amplitude"``: index ``(method,
+        amplitude)``, columns ``mean``, ``std`` of the speed gain over the
+        seeds (NaN spread for the single noise-free fits); ``"walls"``: one row
+        per method and colliding record, ``collisions`` and ``shift`` (the
+        largest ``|shift|`` of its coefficients, in standard errors).
+    """
+    wide = loop.pivot_table(index=["method", "seed"], columns="record", values="gain_error")
+    wide = wide.reindex(list(dict.fromkeys(loop["method"])), level="method")[["open", "closed"]]
+    wide.columns.name = None
+    by = amplitude.groupby(["method", "amplitude"], sort=False)
+    gains = by["speed_gain"].agg(["mean", "std"])
+    hit = walls[walls["collisions"] > 0]                 # a record without collision: no shift
+    worst = hit.assign(size=hit["shift"].abs()).groupby(["method", "seed"], sort=False).agg(
+        collisions=("collisions", "first"), shift=("size", "max")).reset_index()
+    return {"loop": wide, "amplitude": gains, "walls": worst}

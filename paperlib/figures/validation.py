@@ -125,17 +125,14 @@ def plot_monte_carlo(coefficients, derived, reference_derived, line="theta", coe
     return fig
 
 
-def plot_considerations(loop, amplitude, walls):
+def plot_considerations(summary):
     """The three considerations of section 3.1, one panel each.
 
     Parameters
     ----------
-    loop : pandas.DataFrame
-        :func:`paperlib.experiments.open_closed_loop_study`.
-    amplitude : pandas.DataFrame
-        :func:`paperlib.estimator_studies.amplitude_study`.
-    walls : pandas.DataFrame
-        :func:`paperlib.estimator_studies.walls_study`.
+    summary : dict of str to pandas.DataFrame
+        :func:`paperlib.experiments.considerations_summary` of the closed-loop,
+        amplitude and walls studies.
 
     Returns
     -------
@@ -145,29 +142,30 @@ def plot_considerations(loop, amplitude, walls):
         lines, camera records as mean and spread); right: the largest
         coefficient shift per colliding record against its collisions.
     """
+    loop, gains, worst = summary["loop"], summary["amplitude"], summary["walls"]
     fig, axes = plt.subplots(1, 3, figsize=(10.0, 3.0))
     ax = axes[0]
-    for k, method in enumerate(dict.fromkeys(loop["method"])):
-        wide = loop[loop["method"] == method].pivot_table(index="seed", columns="record",
-                                                          values="gain_error")
+    for k, method in enumerate(loop.index.unique("method")):
+        wide = loop.xs(method, level="method")
         ax.plot(100 * wide["open"], 100 * wide["closed"], "os"[k % 2], color=f"C{k}",
                 markersize=4, label=method.upper())
-    lim = 100 * np.nanmax(np.abs(loop["gain_error"])) * 1.1
+    lim = 100 * np.nanmax(np.abs(loop.to_numpy())) * 1.1
     ax.plot([-lim, lim], [-lim, lim], color="0.5", linewidth=0.8, linestyle=":")
     ax.set(xlabel="open-loop turn-gain error [%]", ylabel="closed-loop error [%]",
            title="1. closed against open loop")
     ax.legend()
     ax = axes[1]
-    a = np.sort(amplitude["amplitude"].unique())
+    a = np.sort(gains.index.unique("amplitude"))
     k = 0
-    for method in dict.fromkeys(amplitude["method"]):
-        g = amplitude[amplitude["method"] == method].groupby("amplitude")["speed_gain"]
+    for method in gains.index.unique("method"):
+        g = gains.xs(method, level="method").loc[a]
         if method.startswith("noise-free"):
-            style = {"noise-free": "-", "noise-free-pem": "--"}.get(method, ":")
-            ax.plot(a, g.mean().loc[a], style, color="0.2" if method == "noise-free" else "0.5",
+            style = {"noise-free": "-", "noise-free-pem": "--", "noise-free-els": "-."}.get(
+                method, ":")
+            ax.plot(a, g["mean"], style, color="0.2" if method == "noise-free" else "0.5",
                     label=method)
         else:
-            ax.errorbar(a, g.mean().loc[a], yerr=g.std().loc[a], fmt="o", color=f"C{k}",
+            ax.errorbar(a, g["mean"], yerr=g["std"], fmt="o", color=f"C{k}",
                         capsize=3, markersize=4, label=method.upper())
             k += 1
     ax.set(xscale="log", xlabel="PRBS amplitude [units]", ylabel="x speed gain",
@@ -176,9 +174,6 @@ def plot_considerations(loop, amplitude, walls):
     ax.xaxis.set_minor_formatter(NullFormatter())
     ax.legend(fontsize=7)
     ax = axes[2]
-    hit = walls[walls["collisions"] > 0]                # a record without collision: no shift
-    worst = hit.assign(size=hit["shift"].abs()).groupby(["method", "seed"]).agg(
-        collisions=("collisions", "first"), shift=("size", "max")).reset_index()
     for k, method in enumerate(dict.fromkeys(worst["method"])):
         part = worst[worst["method"] == method]
         ax.plot(part["collisions"], part["shift"], "os"[k % 2], color=f"C{k}", markersize=4,
