@@ -185,3 +185,18 @@ def test_sampling_time_records_repeat_the_study_per_seed():
     _, one = experiments.sampling_time_study(record)
     assert list(table["signal"]) == ["speed", "yaw_rate"]
     np.testing.assert_allclose(table["tau_m_ms"], one.loc[["speed", "yaw_rate"], "tau_m_ms"])
+
+
+def test_considerations_summary_reduces_the_stored_tables():
+    stored = experiments.load_studies()
+    loop, amp, walls = stored["open_closed_loop"], stored["amplitude"], stored["walls"]
+    summary = experiments.considerations_summary(loop, amp, walls)
+    closed = loop.query("method == 'ls' and record == 'closed' and seed == 0")["gain_error"]
+    assert summary["loop"].loc[("ls", 0), "closed"] == pytest.approx(float(closed.iloc[0]))
+    els3 = amp.query("method == 'els' and amplitude == 3.0")["speed_gain"]
+    assert summary["amplitude"].loc[("els", 3.0), "mean"] == pytest.approx(els3.mean())
+    assert np.isnan(summary["amplitude"].loc[("noise-free-els", 3.0), "std"])
+    worst = summary["walls"]
+    assert (worst["collisions"] > 0).all()
+    one = walls.query("method == 'pem' and seed == 0")
+    assert worst.query("method == 'pem' and seed == 0")["shift"].iloc[0] == one["shift"].abs().max()

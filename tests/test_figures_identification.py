@@ -85,3 +85,14 @@ def test_experiment_figures():
     table = experiments.excitation_study(amplitudes=(3.0, 10.0), seeds=[0], n=300)
     fig = figures.plot_excitation(experiments.excitation_summary(table))
     assert len(fig.axes) == 3
+
+
+def test_the_considerations_figure_draws_the_summary():
+    from paperlib import experiments
+    stored = experiments.load_studies()
+    summary = experiments.considerations_summary(stored["open_closed_loop"], stored["amplitude"],
+                                                 stored["walls"])
+    fig = figures.plot_considerations(summary)
+    assert len(fig.axes) == 3
+    labels = [t.get_text() for t in fig.axes[1].get_legend().get_texts()]
+    assert "noise-free-els" in labels and "ELS" in labels
