@@ -3,13 +3,16 @@ observed robotic agents based on autoregressive model prediction*.
 
 Modules: ``paper`` (the paper's numbers), ``model`` (eq. 4 and eq. 5),
 ``robot`` (the simulated robot), ``signals`` (PRBS, steps, counter-based noise),
-``identify`` (delay, sampling time, LS/ELS, validation), ``rootlocus``,
+``identify`` (delay, sampling time, LS/ELS/IV/PEM, validation, model selection),
+``rootlocus`` (critical gains, the root loci of Figs. 6-7),
 ``controller`` (PI, predictor, Smith predictor), ``cases`` (tables of closed
-loops), ``loops`` (the theta plant, closed loops on a model or the robot),
+loops), ``loops`` (closed loops on a model or the robot, batches of cases),
+``plants`` (the theta plant of many cases, the one-case model plant),
 ``metrics``, ``stability`` (loop poles, critical gains), ``tuning``,
 ``experiments`` (studies on the simulated robot, by paper section),
 ``whatif`` (sweeps beyond the paper), ``datasets``, ``figures`` and ``summary``.
-Beyond the paper: ``fleet`` (several robots stepped together), ``observer`` (online
+Beyond the paper: ``fleet`` (several robots stepped together), ``fleet_loops`` (many
+closed loops on the simulated robot at once, one robot each), ``observer`` (online
 predictors: section 5's and an observer), ``position`` (a nonlinear position law),
 ``path_following`` (its runs and metrics) and ``motion`` (the poses the animations draw).
 """
@@ -26,7 +29,8 @@ __all__ = ["PAPER_MODEL", "RobotModel", "paper", "setup", "versions"]
 SUBMODULES = ("cases", "checks", "controller", "datasets", "experiments",
               "figures", "identify", "loops", "metrics", "model", "paths", "robot", "rootlocus",
               "signals", "stability", "summary", "tuning", "whatif",
-              "fleet", "motion", "observer", "path_following", "position")
+              "fleet", "fleet_loops", "motion", "observer", "path_following", "plants",
+              "position")
 
 
 def __getattr__(name):

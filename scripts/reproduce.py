@@ -82,7 +82,7 @@ def main(argv=None):
     jobs = min(args.jobs, len(paths))
     with ProcessPoolExecutor(max_workers=jobs) as pool:
         futures = [pool.submit(execute, path, args.in_place) for path in paths]
-        for path, future in zip(paths, futures):
+        for path, future in zip(paths, futures, strict=True):
             seconds = future.result()
             total += seconds
             print(f"{path.name:45s} {seconds:6.1f} s", flush=True)
