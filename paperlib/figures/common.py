@@ -1,5 +1,7 @@
 """Style and saving shared by all figures."""
 
+import struct
+
 import matplotlib as mpl
 
 from ..paths import figures_dir
@@ -28,7 +30,32 @@ def set_style(dpi=100):
 
 def save(fig, name):
     """Write ``fig`` to ``figures/<name>.png`` and return the path as a string
-    relative to the figures folder (so notebook outputs hold no machine path)."""
+    relative to the figures folder (so notebook outputs hold no machine path).
+
+    In a notebook, the page shows the file just written and the figure is
+    closed, so it is drawn once, not a second time by the inline backend at
+    the end of the cell: the figure in the notebook is the file in figures/.
+    """
     path = figures_dir() / f"{name}.png"
     fig.savefig(path, dpi=SAVE_DPI)
+    _show_in_notebook(fig, path)
     return path.name
+
+
+def _show_in_notebook(fig, path):
+    """Display the PNG at ``path`` at the figure's screen size and close ``fig`` (kernel only)."""
+    try:
+        from IPython import get_ipython
+    except ImportError:
+        return
+    shell = get_ipython()
+    if shell is None or getattr(shell, "kernel", None) is None:
+        return
+    import matplotlib.pyplot as plt
+    from IPython.display import Image, display
+
+    data = path.read_bytes()
+    width = struct.unpack(">I", data[16:20])[0]      # the PNG header's IHDR width [px]
+    display(Image(data=data, format="png",
+                  width=round(width * mpl.rcParams["figure.dpi"] / SAVE_DPI)))
+    plt.close(fig)
