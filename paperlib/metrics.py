@@ -9,8 +9,8 @@ steady offset), in the manner of ``control.step_info(..., SettlingTimeThreshold=
 import numpy as np
 import pandas as pd
 
-__all__ = ["SETTLING_BAND", "command_variance", "disturbance_metrics", "iae", "steady_offset",
-           "step_metrics", "step_metrics_batch"]
+__all__ = ["SETTLING_BAND", "command_variance", "disturbance_metrics", "iae", "median_spread",
+           "setpoint_crossings", "steady_offset", "step_metrics", "step_metrics_batch"]
 
 #: Default settling band of the metrics (fraction of the step); every function takes ``band``.
 SETTLING_BAND = 0.05
@@ -314,3 +314,89 @@ def command_variance(t, u, start=None, end=None):
     t, u = _columns(t, u)
     rows = _window(t, start, end)
     return u[rows].var(axis=0)
+
+
+def setpoint_crossings(t, y, setpoint, *, band=SETTLING_BAND, start=None, end=None):
+    """How often each response swings across its set-point: a count of oscillations.
+
+    A crossing is counted each time the error ``y - r`` goes from above
+    ``+band |r - y[0]|`` to below ``-band |r - y[0]|`` or back (hysteresis: noise
+    that wiggles inside the band counts nothing). The first arrival from the
+    initial value is not a crossing; the first overshoot beyond the band is.
+
+    Parameters
+    ----------
+    t : array_like
+        Sample times [s], ``(n,)``.
+    y : array_like
+        Responses [rad], ``(n,)`` or ``(n, N)``.
+    setpoint : float or array_like
+        Set-point [rad], scalar or ``(N,)``.
+    band : float
+        Half-width of the hysteresis, a fraction of the step (0.05: 5 %).
+    start, end : float, optional
+        Window ``start <= t < end`` [s] in which crossings are counted
+        (the side of the set-point is tracked from the first sample on).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(N,)`` whole numbers of crossings.
+    """
+    t, y = _columns(t, y)
+    band = _check_band(band)
+    rows = _window(t, start, end)
+    setpoint = np.broadcast_to(np.asarray(setpoint, dtype=float), (y.shape[1],))
+    width = band * np.abs(setpoint - y[0])
+    err = y - setpoint
+    side = np.where(err > width, 1, np.where(err < -width, -1, 0))
+    # hysteresis: carry the last side left outside the band forward over the samples inside it
+    # (a forward fill along time, vectorised over the cases)
+    index = np.where(side != 0, np.arange(len(t))[:, None], 0)
+    np.maximum.accumulate(index, axis=0, out=index)
+    held = np.take_along_axis(side, index, axis=0)
+    flips = (held[1:] * held[:-1] < 0) & rows[1:, None]
+    return flips.sum(axis=0)
+
+
+def median_spread(table, columns, by, *, spread="iqr"):
+    """Median of each metric over the runs of each group, with its spread.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        One row per run (e.g. per loop and camera seed).
+    columns : sequence of str
+        The metrics to summarise.
+    by : str or list of str
+        Column(s) that name a group (e.g. ``"label"``); groups keep their order.
+    spread : {"iqr", "range"}
+        ``"iqr"``: the 25 % and 75 % quantiles (``q25``, ``q75``); ``"range"``:
+        the smallest and largest value (``min``, ``max``). ``inf`` values
+        (a run that never settles) are kept.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Indexed by the groups, with columns ``(metric, statistic)``:
+        ``median`` and the two ends of the spread, and ``runs`` (the number
+        of runs of the group).
+    """
+    columns = list(columns)
+    missing = sorted((set(columns) | set(np.atleast_1d(by))) - set(table.columns))
+    if missing:
+        raise ValueError(f"table has no columns {missing}; give the per-run table of the "
+                         "trials (e.g. experiments.trial_metrics).")
+    if spread not in ("iqr", "range"):
+        raise ValueError(f"spread must be 'iqr' or 'range', got {spread!r}.")
+    groups = table.groupby(by, sort=False)[columns]
+    if spread == "iqr":
+        low, high = groups.quantile(0.25), groups.quantile(0.75)
+        names = ("q25", "q75")
+    else:
+        low, high = groups.min(), groups.max()
+        names = ("min", "max")
+    out = pd.concat({"median": groups.median(), names[0]: low, names[1]: high}, axis=1)
+    out = out.swaplevel(axis=1)[[(c, s) for c in columns for s in ("median", *names)]]
+    out[("runs", "")] = groups.size()
+    return out

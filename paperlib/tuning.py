@@ -13,10 +13,11 @@ import pandas as pd
 from . import paper
 from .cases import make_cases
 from .loops import simulate_cases
+from .rootlocus import critical_gain, monic_theta_tf
 from .stability import loop_critical_gain
 
-__all__ = ["SIMC_INTEGRAL_FACTOR", "integrating_gain", "simc_integral_gain", "tune_pi",
-           "tune_pi_simc"]
+__all__ = ["SIMC_INTEGRAL_FACTOR", "gain_margin_gains", "integrating_gain", "simc_integral_gain",
+           "tune_pi", "tune_pi_simc"]
 
 
 def _score_grid(model, cases, duration, setpoint, quantise, max_settling, max_overshoot,
@@ -261,3 +262,59 @@ def tune_pi_simc(model, scheme="none", *, horizon=None, kp_grid=None,
                       noise_std=float(noise_std), seeds=seeds, quantise=bool(quantise))
     return best, grid
 
+
+
+def gain_margin_gains(model, gain_margin, *, factor=SIMC_INTEGRAL_FACTOR, extra_delay=1,
+                      horizon=None):
+    """PI gains read off the paper's root loci: one gain margin for both loops.
+
+    The paper chose its gains on two root loci of eq. (6): with the dead time
+    (Fig. 6, ``z^-7``, limit 0.07) for the loop without compensation, and
+    without it (Fig. 7, limit 0.44) for the loop whose dead time the predictor
+    removes. This rule takes the same gain margin on each: ``Kp = Kc / (K g)``
+    with ``Kc`` the exact critical locus gain (:func:`paperlib.rootlocus.critical_gain`
+    of :func:`paperlib.rootlocus.monic_theta_tf`), ``K`` the channel gain and
+    ``g`` the margin, and the SIMC integral of the same ``Kp``
+    (:func:`simc_integral_gain` with :func:`integrating_gain`).
+
+    Parameters
+    ----------
+    model : RobotModel
+        Gives the theta line (eq. 5 for the paper's loci).
+    gain_margin : float
+        Factor ``g > 1`` between the locus limit and the chosen gain (2 is 6 dB).
+    factor : float
+        SIMC integral-time factor of both loops.
+    extra_delay : int
+        Samples of dead time beyond the model's ``d`` in the locus with delay
+        (the paper's ``z^-7`` for ``d = 8``: 1).
+    horizon : int, optional
+        Steps the predictor compensates (default ``d - 1``); the predictor row
+        carries it, the locus of Fig. 7 does not depend on it.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Two rows, ``scheme`` ``"none"`` (locus with delay) and ``"predictor"``
+        (locus without): ``locus`` (``"Fig. 6"``/``"Fig. 7"``),
+        ``critical_locus_gain`` [-], ``critical_kp`` [u per rad],
+        ``gain_margin``, ``kp`` [u per rad], ``ki`` [u per rad per sample] and
+        ``horizon`` [samples].
+    """
+    if not (np.isfinite(gain_margin) and gain_margin > 1):
+        raise ValueError(f"gain_margin must be a number > 1 (2 is 6 dB), got {gain_margin!r}.")
+    if int(extra_delay) != extra_delay or extra_delay < 0:
+        raise ValueError(f"extra_delay must be a whole number of samples >= 0, got "
+                         f"{extra_delay!r}.")
+    h = model.delay - 1 if horizon is None else int(horizon)
+    loci = {"none": ("Fig. 6", monic_theta_tf(model, extra_delay=int(extra_delay)), 0),
+            "predictor": ("Fig. 7", monic_theta_tf(model.with_changes(delay=2)), h)}
+    k, k_int = model.theta_gain(), integrating_gain(model)
+    rows = []
+    for scheme, (locus, tf, steps) in loci.items():
+        k_c = critical_gain(tf)
+        kp = k_c / k / gain_margin
+        rows.append({"scheme": scheme, "locus": locus, "critical_locus_gain": k_c,
+                     "critical_kp": k_c / k, "gain_margin": float(gain_margin), "kp": kp,
+                     "ki": float(simc_integral_gain(kp, k_int, factor)), "horizon": steps})
+    return pd.DataFrame(rows)

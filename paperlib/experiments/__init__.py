@@ -4,13 +4,16 @@
   the sampling time, closed- against open-loop data, the PRBS amplitude.
 * :mod:`~paperlib.experiments.orientation` - section 6: orientation steps
   of the PI loops on the VirtualRobot.
+* :mod:`~paperlib.experiments.compensation` - section 6: the metrics of
+  those steps (Fig. 10) and where the two compensators part.
 
-Every public name of both is importable from here; the model checks
+Every public name of each is importable from here; the model checks
 :func:`validation_residuals` and :func:`whiteness_summary` live in
 :mod:`paperlib.identify` and are re-exported for the section-3 notebooks.
 """
 
 from ..identify.model_checks import validation_residuals, whiteness_summary
+from .compensation import compensator_parting, trial_metrics
 from .identification import (
     ESTIMATORS,
     WALL_FREE_SCALE,
@@ -39,6 +42,7 @@ __all__ = [
     "add_position_noise",
     "best_settling",
     "compare_coefficients",
+    "compensator_parting",
     "delay_noise_summary",
     "delay_vs_noise",
     "disturbance_torque",
@@ -52,6 +56,7 @@ __all__ = [
     "robot_trials",
     "sampling_time_study",
     "speed_gain",
+    "trial_metrics",
     "turn_gain",
     "validation_residuals",
     "whiteness_summary",

@@ -1,0 +1,125 @@
+"""Section 6 of the paper: the metrics of the Fig. 10 trials, and where the compensators part.
+
+:func:`trial_metrics` measures the runs of
+:func:`paperlib.experiments.orientation.robot_trials` with every metric of
+:mod:`paperlib.metrics` and the settling band as an argument;
+:func:`compensator_parting` shows on the model that the paper's predictor
+and the Smith predictor are one loop until something the model does not know acts.
+"""
+
+import numpy as np
+import pandas as pd
+
+from .. import paper
+from ..cases import cases_for_gains
+from ..loops import simulate_cases
+from ..metrics import command_variance, setpoint_crossings, steady_offset, step_metrics_batch
+
+__all__ = ["compensator_parting", "trial_metrics"]
+
+
+def trial_metrics(runs, *, band=0.05, steady_start=None, variance_start=None,
+                  column="theta_true"):
+    """Every step metric of robot runs, with the settling band as an argument.
+
+    Parameters
+    ----------
+    runs : mapping
+        ``{(label, seed): DataFrame}`` of :func:`robot_trials` (or of
+        :func:`paperlib.loops.closed_loop`): columns ``t`` [s], ``setpoint``,
+        ``u`` [u] and ``column`` [rad]; every run of one label has the same length.
+    band : float
+        Settling band and hysteresis of the crossings, a fraction of the step
+        (0.05: 5 %).
+    steady_start : float, optional
+        Start of the window of the steady offset [s]; default two thirds of the run.
+    variance_start : float, optional
+        Start of the window of the command variance [s]; default a third of
+        the run (as :func:`robot_trials`).
+    column : str
+        The heading measured: ``"theta_true"`` (the robot's actual heading, the
+        default) or ``"theta"`` (the camera's).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per run: ``label, seed, scheme, kp, ki``, ``rise_time`` [s]
+        (10-90 %), ``settling_time`` [s] (within ``band``; ``inf`` if outside
+        at the end), ``overshoot`` [%], ``iae`` [rad s], ``steady_offset``
+        [rad] (mean ``r - y`` from ``steady_start``), ``command_variance``
+        [u^2] (from ``variance_start``) and ``crossings`` (swings across the
+        set-point beyond the band, :func:`paperlib.metrics.setpoint_crossings`),
+        with the ``band`` used.
+    """
+    if not runs:
+        raise ValueError("runs is empty; give the runs of robot_trials.")
+    by_label = {}
+    for (label, seed), df in runs.items():
+        missing = {"t", "setpoint", "u", column} - set(df.columns)
+        if missing:
+            raise ValueError(f"run {(label, seed)} lacks the columns {sorted(missing)}; give "
+                             "closed_loop results.")
+        by_label.setdefault(label, []).append((seed, df))
+    tables = []
+    for label, items in by_label.items():
+        first = items[0][1]
+        t = first["t"].to_numpy(float)
+        if any(len(df) != t.size for _, df in items):
+            raise ValueError(f"the runs of {label!r} differ in length; run them with one duration.")
+        y = np.column_stack([df[column].to_numpy(float) for _, df in items])
+        u = np.column_stack([df["u"].to_numpy(float) for _, df in items])
+        r = float(first["setpoint"].iloc[-1])
+        duration = t[-1] + (t[1] - t[0])
+        steady = 2 * duration / 3 if steady_start is None else float(steady_start)
+        start_u = duration / 3 if variance_start is None else float(variance_start)
+        table = step_metrics_batch(t, y, r, band=band).drop(columns="final_error")
+        table.insert(0, "ki", first.attrs.get("ki", np.nan))
+        table.insert(0, "kp", first.attrs.get("kp", np.nan))
+        table.insert(0, "scheme", first.attrs.get("scheme", ""))
+        table.insert(0, "seed", [seed for seed, _ in items])
+        table.insert(0, "label", label)
+        table["steady_offset"] = steady_offset(t, y, r, steady)
+        table["command_variance"] = command_variance(t, u, start=start_u)
+        table["crossings"] = setpoint_crossings(t, y, r, band=band)
+        tables.append(table)
+    return pd.concat(tables, ignore_index=True).assign(band=float(band))
+
+
+def compensator_parting(model, gains, variants, *, duration=paper.STEP_DURATION_S):
+    """Where the predictor and the Smith predictor loops part, with one common PI, on the model.
+
+    With the same PI on an exact, noise-free model the two compensated loops
+    are one loop (they differ by rounding); each variant adds something the
+    model does not know (a push, a model error, a delay error, noise).
+
+    Parameters
+    ----------
+    model : RobotModel
+        The plant (eq. 5).
+    gains : pandas.DataFrame
+        Two loops, schemes ``"predictor"`` and ``"smith"`` (index or column), with
+        ``kp``, ``ki`` and optionally ``horizon`` (see :func:`paperlib.cases.cases_for_gains`).
+    variants : mapping
+        ``{label: {case column: value}}``, e.g. ``{"nominal": {}, "plant delay 9":
+        {"true_delay": 9}}``; the columns are those of :func:`paperlib.cases.make_cases`.
+    duration : float
+        Length of the runs [s].
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per variant: the largest difference between the two loops'
+        actual headings ``max |d theta|`` [rad] and commands ``max |d u|`` [u],
+        over the run, and ``identical`` (both below 1e-12).
+    """
+    pair = cases_for_gains(gains, [0], 0.0, model=model)
+    if sorted(pair["scheme"]) != ["predictor", "smith"]:
+        raise ValueError("gains must hold exactly one 'predictor' and one 'smith' loop.")
+    rows = {}
+    for label, columns in variants.items():
+        run = simulate_cases(model, pair.assign(**columns), duration=duration, record=True)
+        d_theta, d_u = (float(np.abs(np.diff(x, axis=1)).max()) for x in (run.theta_true, run.u))
+        rows[label] = {"max |d theta| [rad]": d_theta, "max |d u| [u]": d_u,
+                       "identical": max(d_theta, d_u) < 1e-12}
+    return pd.DataFrame(rows).T.astype({"max |d theta| [rad]": float, "max |d u| [u]": float,
+                                        "identical": bool})
