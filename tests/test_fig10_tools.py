@@ -53,7 +53,7 @@ def test_setpoint_crossings_counts_swings_beyond_the_band_only():
     # the extremes at t = 1, 2, ... leave the band while exp(-0.2 t) > 0.05, i.e. up to t = 14
     assert got[0] == _crossings_by_hand(decaying, 1.0, 0.05) == 14
     assert got[1] == 0
-    assert metrics.setpoint_crossings(t, decaying, 1.0, band=0.05, start=10.0)[0] == 4   # t = 11 .. 14
+    assert metrics.setpoint_crossings(t, decaying, 1.0, band=0.05, start=10.0)[0] == 4  # 11..14 s
     assert metrics.setpoint_crossings(t, decaying, 1.0, band=0.2)[0] == _crossings_by_hand(
         decaying, 1.0, 0.2) == 8
     with pytest.raises(ValueError, match="band"):
