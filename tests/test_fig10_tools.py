@@ -124,6 +124,10 @@ def test_compensator_parting_is_nominally_nil_and_not_otherwise():
     assert table.loc["nominal", "max |d theta| [rad]"] < 1e-12
     assert not table.loc["plant delay 9", "identical"]
     assert table.loc["input step", "max |d theta| [rad]"] > 1e-3
+    alone = experiments.compensator_parting(PAPER_MODEL, gains, {"d9": {"true_delay": 9}},
+                                            duration=8.0)
+    assert alone.loc["d9", "max |d theta| [rad]"] == table.loc["plant delay 9",
+                                                               "max |d theta| [rad]"]
     with pytest.raises(ValueError, match="predictor"):
         experiments.compensator_parting(PAPER_MODEL, gains.assign(scheme=["none", "smith"]),
                                         {"nominal": {}})

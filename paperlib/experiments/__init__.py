@@ -13,7 +13,7 @@ Every public name of each is importable from here; the model checks
 """
 
 from ..identify.model_checks import validation_residuals, whiteness_summary
-from .compensation import compensator_parting, trial_metrics
+from .compensation import compensator_parting, fig10_summary, trial_metrics
 from .identification import (
     ESTIMATORS,
     WALL_FREE_SCALE,
@@ -49,6 +49,7 @@ __all__ = [
     "excitation_study",
     "excitation_summary",
     "fast_sampled_record",
+    "fig10_summary",
     "heading_loop",
     "open_closed_loop_study",
     "prbs_run",

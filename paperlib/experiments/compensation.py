@@ -11,11 +11,11 @@ import numpy as np
 import pandas as pd
 
 from .. import paper
-from ..cases import cases_for_gains
+from ..cases import OPTIONAL_COLUMNS, cases_for_gains
 from ..loops import simulate_cases
 from ..metrics import command_variance, setpoint_crossings, steady_offset, step_metrics_batch
 
-__all__ = ["compensator_parting", "trial_metrics"]
+__all__ = ["compensator_parting", "fig10_summary", "trial_metrics"]
 
 
 def trial_metrics(runs, *, band=0.05, steady_start=None, variance_start=None,
@@ -115,11 +115,73 @@ def compensator_parting(model, gains, variants, *, duration=paper.STEP_DURATION_
     pair = cases_for_gains(gains, [0], 0.0, model=model)
     if sorted(pair["scheme"]) != ["predictor", "smith"]:
         raise ValueError("gains must hold exactly one 'predictor' and one 'smith' loop.")
+    if not variants:
+        raise ValueError("variants is empty; give at least {'nominal': {}}.")
+    # every variant's pair of loops in one batch; columns a variant leaves out keep their defaults
+    table = pd.concat([pair.assign(**columns) for columns in variants.values()], ignore_index=True)
+    table = table.fillna({k: v for k, v in OPTIONAL_COLUMNS.items() if not np.isnan(v)})
+    run = simulate_cases(model, table, duration=duration, record=True)
     rows = {}
-    for label, columns in variants.items():
-        run = simulate_cases(model, pair.assign(**columns), duration=duration, record=True)
-        d_theta, d_u = (float(np.abs(np.diff(x, axis=1)).max()) for x in (run.theta_true, run.u))
+    for i, label in enumerate(variants):
+        first, second = np.flatnonzero(table.index // 2 == i)
+        d_theta, d_u = (float(np.abs(x[:, first] - x[:, second]).max())
+                        for x in (run.theta_true, run.u))
         rows[label] = {"max |d theta| [rad]": d_theta, "max |d u| [u]": d_u,
                        "identical": max(d_theta, d_u) < 1e-12}
     return pd.DataFrame(rows).T.astype({"max |d theta| [rad]": float, "max |d u| [u]": float,
                                         "identical": bool})
+
+
+def fig10_summary(paper_medians, fair_medians, *, band, bound_ratio, linear_ratio):
+    """The numbers of the two Fig. 10 comparisons that go into the paper-vs-ours table.
+
+    Parameters
+    ----------
+    paper_medians, fair_medians : pandas.DataFrame
+        Median metrics per scheme (index ``"none"``, ``"predictor"``; columns
+        ``rise_time``, ``settling_time``, ``iae``, ``crossings``), of the loops
+        tuned by the paper's procedure and by the fair criterion.
+    band : float
+        Settling band the medians were taken with (fraction of the step).
+    bound_ratio : float
+        Best settling ratio of the robot gain sweep
+        (:func:`paperlib.experiments.best_settling`).
+    linear_ratio : float
+        Settling ratio of the fair rule on the linear, noiseless model.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns ``quantity, ours, unit, note`` (the paper gives no number for any of them).
+    """
+    need = {"rise_time", "settling_time", "iae", "crossings"}
+    for name, table in (("paper_medians", paper_medians), ("fair_medians", fair_medians)):
+        if not (need <= set(table.columns) and {"none", "predictor"} <= set(table.index)):
+            raise ValueError(f"{name} must have rows none, predictor and columns {sorted(need)} "
+                             "(the medians of median_spread).")
+    pp, fair = paper_medians, fair_medians
+
+    def ratio(table, column):
+        return table.loc["none", column] / table.loc["predictor", column]
+
+    rows = [
+        ("paper's procedure: rise time without / with predictor (robot, median)",
+         ratio(pp, "rise_time"), "-", "Fig. 10: faster"),
+        ("paper's procedure: IAE without / with predictor (robot, median)",
+         ratio(pp, "iae"), "-", "Fig. 10: faster"),
+        ("paper's procedure: set-point crossings, without / with predictor (robot, median)",
+         f"{pp.loc['none', 'crossings']:g} / {pp.loc['predictor', 'crossings']:g}", "-",
+         "Fig. 10: more oscillations with compensation"),
+        (f"paper's procedure: {band:.0%} settling without compensation (robot, median)",
+         pp.loc["none", "settling_time"], "s", "Fig. 10: a long time to intercept the set-point"),
+        (f"fair comparison: {band:.0%} settling ratio without / with predictor (robot)",
+         ratio(fair, "settling_time"), "-", "one tuning criterion for both loops"),
+        ("fair comparison: IAE without / with predictor (robot, median)",
+         ratio(fair, "iae"), "-", "one tuning criterion for both loops"),
+        ("best settling ratio for any gains of the sweep (robot, chosen on its own runs)",
+         bound_ratio, "-", "an upper bound for any tuning rule on that grid"),
+        ("settling ratio without / with predictor (linear model)", linear_ratio, "-",
+         "fair rule on eq. (5) without quantisation and noise")]
+    table = pd.DataFrame(rows, columns=["quantity", "ours", "unit", "note"])
+    table["ours"] = [round(float(v), 3) if not isinstance(v, str) else v for v in table["ours"]]
+    return table
