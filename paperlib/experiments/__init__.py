@@ -18,6 +18,8 @@ Section 6 (control):
 
 * :mod:`~paperlib.experiments.orientation` - orientation steps of the PI loops
   on the VirtualRobot.
+* :mod:`~paperlib.experiments.compensation` - the metrics of those steps
+  (Fig. 10) and where the two compensators part.
 
 Every public name of these modules is importable from here; the model checks
 :func:`validation_residuals`, :func:`validation_scores`, :func:`whiteness_summary`
@@ -40,6 +42,7 @@ from .camera_noise import (
     estimator_monte_carlo,
     noise_free_record,
 )
+from .compensation import compensator_parting, fig10_summary, trial_metrics
 from .identification import (
     ESTIMATORS,
     WALL_FREE_SCALE,
@@ -90,6 +93,7 @@ __all__ = [
     "camera_view",
     "check_studies",
     "compare_coefficients",
+    "compensator_parting",
     "considerations_summary",
     "delay_noise_summary",
     "delay_vs_noise",
@@ -99,6 +103,7 @@ __all__ = [
     "excitation_study",
     "excitation_summary",
     "fast_sampled_record",
+    "fig10_summary",
     "heading_loop",
     "input_lag_study",
     "load_studies",
@@ -112,6 +117,7 @@ __all__ = [
     "sampling_time_study",
     "speed_gain",
     "stored_or_run",
+    "trial_metrics",
     "turn_gain",
     "validation_residuals",
     "validation_scores",
