@@ -14,7 +14,7 @@ from .cases import controller_for_cases, make_cases, validate_cases
 from .checks import check_whole_numbers
 from .controller import SCHEMES, default_horizon
 from .model import RobotModel
-from .rootlocus import critical_gain, monic_theta_tf
+from .rootlocus import critical_gain, monic_theta_tf, schur_stable
 
 __all__ = ["characteristic_polynomial", "critical_gain_table", "critical_gain_vs_delay",
            "critical_kp", "loop_critical_gain", "loop_margins", "loop_poles", "loop_polynomials",
@@ -163,16 +163,24 @@ def loop_poles(model, cases):
     """
     if not isinstance(model, RobotModel):
         raise ValueError(f"model must be a RobotModel, got {type(model).__name__}.")
-    clean = validate_cases(cases)
+    return _poles_of(_case_polynomials(model, validate_cases(cases)))
+
+
+def _case_polynomials(model, clean):
+    """:func:`characteristic_polynomial` of every case of a validated case table."""
     controller, (a1, a2, b1, b2), (w1, w2) = controller_for_cases(model, clean)
-    poly = characteristic_polynomial(controller, a1, a2, b1 * w1 + b2 * w2,
-                                         clean["true_delay"].to_numpy())
+    return characteristic_polynomial(controller, a1, a2, b1 * w1 + b2 * w2,
+                                     clean["true_delay"].to_numpy())
+
+
+def _poles_of(poly):
+    """Roots of each row of ``poly`` (in z^-1), sorted by decreasing magnitude (see loop_poles)."""
     # roots at 0 are split off exactly: as eigenvalues, a k-fold zero would come out
     # perturbed by eps^(1/k), which is 0.04 for the ten of a long delay; trailing
     # coefficients at rounding level (left by the deflation of 1 - z^-1) count as zero
     nonzero = np.abs(poly) > 1e-12 * np.abs(poly).max(axis=1, keepdims=True)
     orders = poly.shape[1] - 1 - np.argmax(nonzero[:, ::-1], axis=1)
-    poles = np.zeros((len(clean), poly.shape[1] - 1), dtype=complex)
+    poles = np.zeros((len(poly), poly.shape[1] - 1), dtype=complex)
     for order in np.unique(orders[orders > 0]):          # a few distinct orders, not cases
         rows = np.flatnonzero(orders == order)
         companion = np.zeros((rows.size, order, order))
@@ -196,11 +204,11 @@ def critical_kp(model, cases, kp_max=5.0, n_grid=200, tol=1e-9):
     delays and the model errors are kept), ``Kp`` is scanned on a geometric
     grid from ``1e-4 kp_max`` to ``kp_max``; between the first stable grid
     point and the first unstable one after it, the boundary is refined by
-    bisection of the spectral radius (:func:`spectral_radius`) against 1,
-    vectorised over the cases. With a perfect model and ``ki = 0`` this is
-    :func:`loop_critical_gain` (the root-locus limit); with a wrong delay or
-    gain in the predictor's model it is the limit no root locus of eq. (6)
-    shows.
+    bisection of the Schur-Cohn test (spectral radius below 1,
+    :func:`paperlib.rootlocus.schur_stable`), vectorised over the cases.
+    With a perfect model and ``ki = 0`` this is :func:`loop_critical_gain`
+    (the root-locus limit); with a wrong delay or gain in the predictor's
+    model it is the limit no root locus of eq. (6) shows.
 
     Parameters
     ----------
@@ -227,10 +235,15 @@ def critical_kp(model, cases, kp_max=5.0, n_grid=200, tol=1e-9):
         raise ValueError(f"n_grid must be a whole number >= 2, got {n_grid!r}.")
     clean = validate_cases(cases)
     n = len(clean)
+    # the characteristic polynomial is affine in Kp (the PI's numerator is Ki + Kp (1 - z^-1)
+    # and nothing else depends on Kp): c(Kp) = c0 + Kp c1, built once, so the scan and the
+    # bisection only run the Schur-Cohn test (rootlocus.schur_stable: spectral radius < 1,
+    # without roots), with no case table rebuilt per step
+    c0 = _case_polynomials(model, clean.assign(kp=0.0))
+    c1 = _case_polynomials(model, clean.assign(kp=1.0)) - c0
     grid = np.geomspace(1e-4 * kp_max, kp_max, int(n_grid))
-    scan = clean.loc[np.repeat(np.arange(n), grid.size)].reset_index(drop=True)
-    scan["kp"] = np.tile(grid, n)
-    stable = (spectral_radius(model, scan) < 1.0).reshape(n, grid.size)
+    scan = (c0[:, None, :] + grid[None, :, None] * c1[:, None, :]).reshape(n * grid.size, -1)
+    stable = schur_stable(scan).reshape(n, grid.size)
     any_stable = stable.any(axis=1)
     lost = ~stable & (np.arange(grid.size)[None, :] >= np.argmax(stable, axis=1)[:, None])
     # the grid point before the first unstable one that follows the first stable one
@@ -241,10 +254,9 @@ def critical_kp(model, cases, kp_max=5.0, n_grid=200, tol=1e-9):
     if search.any():
         rows = np.flatnonzero(search)
         lo, hi = grid[last_stable[rows]], grid[last_stable[rows] + 1]
-        part = clean.loc[rows].reset_index(drop=True)
         while np.max((hi - lo) / hi) > tol:
             mid = 0.5 * (lo + hi)
-            ok = spectral_radius(model, part.assign(kp=mid)) < 1.0
+            ok = schur_stable(c0[rows] + mid[:, None] * c1[rows])
             lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
         result[rows] = 0.5 * (lo + hi)
     return result
@@ -314,12 +326,27 @@ def critical_gain_vs_delay(model, delays, extra_delay=0):
         raise ValueError(f"extra_delay must be a whole number of samples >= 0, got "
                          f"{extra_delay!r}; use 0 for the model alone, 1 for the paper's eq. (6).")
     extra = int(extra_delay)
-    gain = model.theta_gain()
-    # one exact root-locus computation per delay (each a polynomial problem of its own degree)
-    limits = [critical_gain(monic_theta_tf(model.with_changes(delay=int(d)), extra))
-              for d in delays]
+    limits = _locus_limits(model, delays + extra)
+    return _limits_frame(model, delays, extra, limits)
+
+
+def _locus_limits(model, totals):
+    """Critical gain of the monic locus for each total input delay, one computation per value.
+
+    The locus of ``d`` with ``extra`` samples is that of the delay ``d + extra`` alone
+    (the same ``z^-(d + extra - 2) / ((z - 1)(z - p))``), so repeated totals share it.
+    """
+    # one exact root-locus computation per distinct delay (each a polynomial problem of its
+    # own degree)
+    known = {int(n): critical_gain(monic_theta_tf(model.with_changes(delay=int(n))))
+             for n in np.unique(totals)}
+    return np.array([known[int(n)] for n in totals], dtype=float)
+
+
+def _limits_frame(model, delays, extra, limits):
     return pd.DataFrame({"delay": delays, "dead_time": delays + extra - 2,
-                         "critical_gain": limits, "controller_gain": np.divide(limits, gain)})
+                         "critical_gain": limits,
+                         "controller_gain": np.divide(limits, model.theta_gain())})
 
 
 
@@ -348,19 +375,22 @@ def critical_gain_table(model, delays):
         ``kp_predictor_fixed`` (a predictor that keeps assuming
         ``model.delay`` while the plant has ``d``: :func:`critical_kp`).
     """
-    # the root-locus limits in both conventions (validates ``delays`` too)
-    loop = critical_gain_vs_delay(model, np.atleast_1d(delays))
-    locus_paper = critical_gain_vs_delay(model, loop["delay"], extra_delay=1)["critical_gain"]
-    delays = loop["delay"].to_numpy()
-    variants = [model.with_changes(delay=int(d)) for d in delays]
+    delays = check_whole_numbers(np.atleast_1d(delays), "delays", 1)
+    # the root-locus limits in both conventions: the paper's z^-(d-1) at d is the loop's
+    # z^-(d-2) at d + 1, so each distinct total delay is computed once
+    limits = _locus_limits(model, np.r_[delays, delays + 1])
+    loop = _limits_frame(model, delays, 0, limits[:delays.size])
+    # a predictor with the right delay and the full horizon d - 1 leaves max(d - (d - 1), 1)
+    # = 1 sample in the loop whatever d is: one limit for every delay
+    kp_predictor = loop_critical_gain(model.with_changes(delay=int(delays[0])), "predictor")
     fixed = make_cases(model, true_delay=delays, kp=0.0, scheme="predictor")
     kp_max = 2.0 * loop_critical_gain(model, "predictor")
     return pd.DataFrame({
         "delay": delays,
         "locus_gain": loop["critical_gain"].to_numpy(),
-        "locus_gain_paper": locus_paper.to_numpy(),
+        "locus_gain_paper": limits[delays.size:],
         "kp_plain": loop["controller_gain"].to_numpy(),
-        "kp_predictor": [loop_critical_gain(m, "predictor") for m in variants],
+        "kp_predictor": np.full(delays.size, kp_predictor),
         "kp_predictor_fixed": critical_kp(model, fixed, kp_max=kp_max),
     })
 

@@ -10,6 +10,7 @@ import itertools
 import numpy as np
 import pandas as pd
 from scipy import signal
+from scipy.linalg import solve_discrete_lyapunov
 
 from . import paper
 from .cases import make_cases
@@ -19,7 +20,7 @@ from .signals import prbs
 from .stability import critical_kp, loop_poles, spectral_radius
 
 __all__ = ["bias_summary", "delay_mismatch", "estimator_bias", "loop_response_and_poles",
-           "simulate_coloured", "stability_map"]
+           "prediction_noise_gain", "simulate_coloured", "stability_map"]
 
 
 def stability_map(model, kp_grid, ki_grid, schemes=("none", "predictor"), horizon=None,
@@ -301,3 +302,58 @@ def loop_response_and_poles(model, kp, ki, *, predictor=True, horizon=None, true
             "theta_fed": run.theta_fed[:, 0], "critical_kp": k_c, "gains": gains,
             "poles": poles, "poles_now": loop_poles(model, case)[0],
             "predictor": bool(predictor)}
+
+
+def prediction_noise_gain(model, process_stds, measurement_std, horizon=None):
+    """White camera noise on the heading prediction, per unit of noise, in closed form.
+
+    With no input the filtered state of the theta line obeys
+    ``s_k = F s_{k-1} + M z_k``, ``F = (I - M C) A`` (``A`` the companion matrix
+    of ``a1, a2``, ``C = [1, 0]``, ``M`` the gain of
+    :func:`paperlib.observer.steady_state_gain`), and the ``h``-step
+    prediction is ``C A^h s_k``. Its response to white noise of unit variance
+    has the standard deviation ``sqrt(sum_k (C A^h F^k M)^2) = sqrt(C A^h X (C A^h)^T)``
+    with ``X = F X F^T + M M^T`` (a discrete Lyapunov equation,
+    :func:`scipy.linalg.solve_discrete_lyapunov`). The paper's
+    predictor is ``M = [1, 0]`` (it takes the measurements as the state), for
+    which this is ``sqrt(alpha^2 + beta^2)`` of
+    :func:`paperlib.controller.predictor_coefficients`.
+
+    Parameters
+    ----------
+    model : RobotModel
+        The theta line (``a1, a2``) and the delay (``h = D - 1`` by default).
+    process_stds : mapping
+        ``{label: q}``: the observer's unknown push per sample [rad]; ``None``
+        for the paper's predictor.
+    measurement_std : float
+        Camera noise the observer assumes [rad].
+    horizon : int, optional
+        Steps predicted (default ``D - 1``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Indexed by label: ``process_std`` [rad], ``gain_M0``, ``gain_M1`` (the
+        observer's gain ``M``) and ``noise_gain`` [-].
+    """
+    from .controller import channel_terms
+    from .observer import steady_state_gain
+
+    a1, a2, _, d = channel_terms(model)
+    h = d - 1 if horizon is None else int(horizon)
+    if h < 0:
+        raise ValueError(f"horizon must be a whole number of samples >= 0, got {horizon!r}.")
+    if not process_stds:
+        raise ValueError("process_stds is empty; give {label: q}, None for the paper's predictor.")
+    A = np.array([[a1, a2], [1.0, 0.0]])
+    row = np.linalg.matrix_power(A, h)[0]
+    rows = {}
+    for label, q in process_stds.items():
+        M = np.array([1.0, 0.0]) if q is None else steady_state_gain(a1, a2, float(q),
+                                                                     float(measurement_std))
+        F = (np.eye(2) - np.outer(M, [1.0, 0.0])) @ A
+        total = float(row @ solve_discrete_lyapunov(F, np.outer(M, M)) @ row)
+        rows[label] = {"process_std": np.nan if q is None else float(q), "gain_M0": M[0],
+                       "gain_M1": M[1], "noise_gain": np.sqrt(total)}
+    return pd.DataFrame(rows).T
