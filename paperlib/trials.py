@@ -19,8 +19,8 @@ from .model import RobotModel
 from .robot import DEFAULT_PARAMS
 from .tuning import SIMC_INTEGRAL_FACTOR, tune_pi_simc
 
-__all__ = ["ROBOT_RULE", "SUMMARY_METRICS", "format_summary", "integrator_leak",
-           "trial_summary", "tune_and_trial", "tune_schemes", "with_theta_sum"]
+__all__ = ["ROBOT_RULE", "SUMMARY_METRICS", "format_summary", "integrator_leak", "model_ratios",
+           "seeds_lower", "trial_summary", "tune_and_trial", "tune_schemes", "with_theta_sum"]
 
 #: The tuning rule of notebook 08 (its default parameters), as keywords of
 #: :func:`paperlib.tuning.tune_pi_simc`: eq. (5) or another model with integer commands and
@@ -84,8 +84,9 @@ def tune_schemes(model, schemes=SCHEMES, *, rule=None, horizon=None):
     return table.reindex(columns=columns)
 
 
-def tune_and_trial(models, seeds, *, schemes=SCHEMES, rule=None, observer_process_std=None,
-                   params=None, setpoint=paper.STEP_SETPOINT_RAD, duration=paper.STEP_DURATION_S):
+def tune_and_trial(models, seeds, *, schemes=SCHEMES, rule=None, gains=None,
+                   observer_process_std=None, params=None, setpoint=paper.STEP_SETPOINT_RAD,
+                   duration=paper.STEP_DURATION_S):
     """Tune each model's loops by one rule, then run them on the VirtualRobot with that model.
 
     For every model, :func:`tune_schemes` on the model itself; the admissible
@@ -105,6 +106,9 @@ def tune_and_trial(models, seeds, *, schemes=SCHEMES, rule=None, observer_proces
         Loops tuned for each model.
     rule : mapping, optional
         Keywords of :func:`~paperlib.tuning.tune_pi_simc`; default :data:`ROBOT_RULE`.
+    gains : pandas.DataFrame, optional
+        Loops already tuned, as :func:`tune_schemes` rows with a ``model``
+        column: a model found there is not tuned again (its rows are used).
     observer_process_std : float or mapping, optional
         With a value, each model also runs the observer loop with this unknown
         push per sample [rad] (a mapping gives one per model name); needs an
@@ -133,9 +137,11 @@ def tune_and_trial(models, seeds, *, schemes=SCHEMES, rule=None, observer_proces
         raise ValueError("seeds is empty; give at least one camera seed.")
     all_gains, all_trials = [], []
     for name, model in models.items():
-        gains = tune_schemes(model, schemes, rule=rule).assign(model=name)
-        all_gains.append(gains)
-        loops = gains[gains["admissible"]]
+        known = None if gains is None else gains[gains["model"] == name]
+        tuned = (tune_schemes(model, schemes, rule=rule).assign(model=name)
+                 if known is None or known.empty else known.reset_index(drop=True))
+        all_gains.append(tuned)
+        loops = tuned[tuned["admissible"].astype(bool)]
         q = (observer_process_std.get(name) if isinstance(observer_process_std, dict)
              else observer_process_std)
         if q is not None:
@@ -151,15 +157,20 @@ def tune_and_trial(models, seeds, *, schemes=SCHEMES, rule=None, observer_proces
                                     params=params, setpoint=setpoint, duration=duration,
                                     model=model, **kwargs)
         trials["wheel_command_variance"] = [
-            float(np.mean(runs[(row.label, row.seed)].loc[
-                lambda df: df["t"] >= duration / 3, ["u1", "u2"]].var(ddof=0)))
-            for row in trials.itertuples()]
+            _wheel_variance(runs[(label, seed)], duration / 3)
+            for label, seed in zip(trials["label"], trials["seed"], strict=True)]
         all_trials.append(trials.assign(model=name))
-    gains = pd.concat(all_gains, ignore_index=True)
+    tuned = pd.concat(all_gains, ignore_index=True)
     trials = (pd.concat(all_trials, ignore_index=True) if all_trials
               else pd.DataFrame(columns=["model", "label", "scheme", "seed"]))
-    order = ["model", *[c for c in gains.columns if c != "model"]]
-    return gains[order], trials[["model", *[c for c in trials.columns if c != "model"]]]
+    order = ["model", *[c for c in tuned.columns if c != "model"]]
+    return tuned[order], trials[["model", *[c for c in trials.columns if c != "model"]]]
+
+
+def _wheel_variance(run, start):
+    """Variance of the wheel commands from ``start`` [s] on, averaged over the two wheels."""
+    rows = run["t"].to_numpy() >= start
+    return float(run[["u1", "u2"]].to_numpy()[rows].var(axis=0).mean())
 
 
 def trial_summary(trials, *, by=("model", "scheme"), metrics=SUMMARY_METRICS, reference="none"):
@@ -213,6 +224,64 @@ def trial_summary(trials, *, by=("model", "scheme"), metrics=SUMMARY_METRICS, re
                 out.index.get_level_values(scheme) else pd.Series(dtype=float)
             out["settling_ratio"] = ref.reindex(keys).to_numpy() / settle.to_numpy()
     return out
+
+
+def seeds_lower(trials, loop, other, metric, *, model=None):
+    """In how many seeds one loop has a lower ``metric`` than another, seed by seed.
+
+    Parameters
+    ----------
+    trials : pandas.DataFrame
+        Robot trials with ``scheme``, ``seed``, ``metric`` (and ``model`` if given).
+    loop, other : str
+        The two schemes compared.
+    metric : str
+        A column of ``trials``, e.g. ``"iae"``.
+    model : str, optional
+        Keep only this ``model``'s rows.
+
+    Returns
+    -------
+    tuple of int
+        ``(seeds where loop < other, seeds both ran)``.
+    """
+    if metric not in getattr(trials, "columns", []):
+        raise ValueError(f"trials has no column {metric!r}.")
+    part = trials if model is None else trials[trials["model"] == model]
+    table = part.pivot_table(index="seed", columns="scheme", values=metric, aggfunc="first")
+    if loop not in table or other not in table:
+        raise ValueError(f"trials must hold both {loop!r} and {other!r} loops, got "
+                         f"{list(table.columns)}.")
+    both = table[[loop, other]].dropna()
+    return int((both[loop] < both[other]).sum()), len(both)
+
+
+def model_ratios(summary, model, reference, metrics=("iae", "settling_time",
+                                                    "wheel_command_variance")):
+    """Median of each metric with one model over the same loop with another, per scheme.
+
+    Parameters
+    ----------
+    summary : pandas.DataFrame
+        :func:`trial_summary` indexed by ``model, scheme``.
+    model, reference : str
+        The two models compared (``model / reference``).
+    metrics : sequence of str
+        Median columns of ``summary``.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per scheme that both models ran: the ratio of the medians of
+        each metric.
+    """
+    names = summary.index.get_level_values(0)
+    for name in (model, reference):
+        if name not in names:
+            raise ValueError(f"summary has no model {name!r}; it has {sorted(set(names))}.")
+    a, b = summary.loc[model, list(metrics)], summary.loc[reference, list(metrics)]
+    shared = [s for s in a.index if s in b.index]
+    return a.loc[shared] / b.loc[shared]
 
 
 def format_summary(summary, metrics=SUMMARY_METRICS, digits=3, scale=None):
@@ -270,7 +339,10 @@ def integrator_leak(model, duration=paper.STEP_DURATION_S):
         ``time_constant`` [s] (``-T / ln p_slow``, ``inf`` for an integrator),
         ``drift_half`` and ``drift`` (fraction of a resting heading lost
         over ``duration / 2`` and ``duration``), ``hold_command`` [u per rad]
-        (the steady ``u`` that holds 1 rad) and ``delay`` [samples].
+        (the steady ``u`` that holds 1 rad), ``command_level`` [u] (the
+        smallest change of ``u`` that moves a wheel by one integer level,
+        ``min(|b1|, |b2|)`` since ``u1 = u / b1``), ``hold_levels`` (the hold
+        command in wheel levels) and ``delay`` [samples].
     """
     if not isinstance(model, RobotModel):
         raise ValueError(f"model must be a RobotModel, got {type(model).__name__}.")
@@ -280,13 +352,17 @@ def integrator_leak(model, duration=paper.STEP_DURATION_S):
         raise ValueError(f"the theta line has complex poles {roots}; it is no integrator with "
                          "a velocity pole, check the model.")
     slow, fast = np.sort(roots.real)[::-1]
+    if abs(a1 + a2 - 1.0) < 1e-12:         # an integrator up to rounding: exactly 1
+        slow = 1.0
     n_half, n = round(duration / 2 / model.dt), round(duration / model.dt)
     with np.errstate(divide="ignore"):
         tau = np.inf if slow >= 1.0 else float(-model.dt / np.log(slow))
+    hold = float((1.0 - a1 - a2) / gain)
+    level = float(np.abs(model.coefficients.loc[["b1", "b2"], "theta"]).min())
     return {"a_sum": float(a1 + a2), "slow_pole": float(slow), "pole": float(fast),
             "time_constant": tau, "drift_half": float(1.0 - slow ** n_half),
-            "drift": float(1.0 - slow ** n), "hold_command": float((1.0 - a1 - a2) / gain),
-            "delay": int(delay)}
+            "drift": float(1.0 - slow ** n), "hold_command": hold, "command_level": level,
+            "hold_levels": hold / level, "delay": int(delay)}
 
 
 def with_theta_sum(model, total=1.0):

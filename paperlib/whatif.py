@@ -20,7 +20,7 @@ from .signals import prbs
 from .stability import critical_kp, loop_poles, spectral_radius
 
 __all__ = ["bias_summary", "delay_mismatch", "estimator_bias", "loop_response_and_poles",
-           "prediction_noise_gain", "simulate_coloured", "stability_map"]
+           "prediction_noise_gain", "simulate_coloured", "stability_map", "what_if_summary"]
 
 
 def stability_map(model, kp_grid, ki_grid, schemes=("none", "predictor"), horizon=None,
@@ -357,3 +357,78 @@ def prediction_noise_gain(model, process_stds, measurement_std, horizon=None):
         rows[label] = {"process_std": np.nan if q is None else float(q), "gain_M0": M[0],
                        "gain_M1": M[1], "noise_gain": np.sqrt(total)}
     return pd.DataFrame(rows).T
+
+
+def what_if_summary(*, limits, near, mismatch, bias_table, robot, delay, n_seeds,
+                    notebook="09_what_if"):
+    """The numbers of notebook 09 beside the paper's, as a :class:`paperlib.summary.Summary`.
+
+    Parameters
+    ----------
+    limits : pandas.DataFrame
+        :func:`paperlib.stability.critical_gain_table` over the delays (with ``1`` and ``delay``).
+    near : pandas.DataFrame
+        The same table around ``delay`` (delay - 1 .. delay + 1).
+    mismatch : pandas.DataFrame
+        :func:`delay_mismatch` with the controller ``"PI + predictor, tuned"``.
+    bias_table : pandas.DataFrame
+        :func:`bias_summary`.
+    robot : pandas.DataFrame
+        :func:`paperlib.trials.trial_summary` of the robot trials, indexed by
+        ``model, scheme``, with the ``"eq. (5)"`` loops ``predictor`` and
+        ``observer`` (and optionally those of an identified model ``"PEM"``).
+    delay : int
+        The model's delay [samples].
+    n_seeds : int
+        Records per noise level of the estimator Monte Carlo.
+    notebook : str
+        Name of the record.
+
+    Returns
+    -------
+    paperlib.summary.Summary
+        Call ``.write()`` to store it.
+    """
+    from .summary import Summary
+
+    row = limits.set_index("delay").loc[delay]
+    at = mismatch.set_index(["controller", "mismatch", "gain_error"])["iae"]
+    top = bias_table.index.get_level_values("noise_level").max()
+    theta_a1 = bias_table.xs((top, "theta", "a1"), level=("noise_level", "line", "coefficient"))
+    rec = Summary(notebook)
+    rec.add("critical gain with delay (monic locus, z^-7)", paper.CRITICAL_GAIN_WITH_DELAY,
+            round(row.locus_gain_paper, 4), "", f"d = {delay}; {row.locus_gain:.4f} with "
+            f"z^-{delay - 2}")
+    rec.add("critical gain without delay", paper.CRITICAL_GAIN_NO_DELAY,
+            round(float(limits.set_index("delay").locus_gain_paper.loc[1]), 4), "",
+            "eq. (6) with no delay")
+    rec.add("largest Kp, PI alone", None, round(row.kp_plain, 4), "u/rad", f"D = {delay}")
+    rec.add("largest Kp, PI + predictor", None, round(row.kp_predictor, 4), "u/rad",
+            "full horizon")
+    rec.add("largest Kp, predictor one sample off", None,
+            round(float(near.kp_predictor_fixed.min()), 4), "u/rad", "model delay kept")
+    label = "PI + predictor, tuned"
+    rec.add("IAE tuned predictor, right / one sample off", None,
+            f"{at[(label, 0, 0.0)]:.3f} / {at[(label, 1, 0.0)]:.3f}", "rad s", "1 rad step, 15 s")
+    rec.add("bias of theta a1, LS / ELS", None,
+            f"{theta_a1.loc['ls', 'bias']:.4f} / {theta_a1.loc['els', 'bias']:.4f}", "",
+            f"noise level {top}, {n_seeds} records")
+    eq5 = robot.loc["eq. (5)"]
+    runs = int(eq5["runs"].min())
+    rec.add("robot, median IAE observer / paper's predictor", None,
+            f"{eq5.loc['observer', 'iae']:.3f} / {eq5.loc['predictor', 'iae']:.3f}", "rad s",
+            f"0.02 rad camera, {runs} seeds")
+    variance = eq5["command_variance"]
+    rec.add("robot, median command variance observer / paper's predictor", None,
+            f"{variance['observer'] / variance['predictor']:.2f}", "-",
+            f"u from 5 s on, {runs} seeds")
+    ratio = eq5["settling_ratio"]
+    rec.add("robot, settling ratio PI alone / loop: predictor, observer", None,
+            f"{ratio['predictor']:.2f}, {ratio['observer']:.2f}", "-", f"medians over {runs} seeds")
+    if "PEM" in robot.index.get_level_values(0):
+        pem = robot.loc["PEM"]
+        shown = [s for s in ("none", "predictor", "smith") if s in pem.index and s in eq5.index]
+        rec.add("robot, median IAE with the PEM model / eq. (5): " + ", ".join(shown), None,
+                ", ".join(f"{pem.loc[s, 'iae']:.3f} / {eq5.loc[s, 'iae']:.3f}" for s in shown),
+                "rad s", f"each tuned by notebook 08's rule on its model, {runs} seeds")
+    return rec
