@@ -9,6 +9,7 @@ sweeps do.
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.colors import LogNorm
+from matplotlib.ticker import NullLocator
 
 from .. import paper
 from .. import whatif as wi
@@ -19,6 +20,21 @@ __all__ = ["SCHEME_COLOURS", "interactive_panel", "plot_delay_mismatch", "plot_e
 #: Colours of the schemes, shared by every figure of the module.
 SCHEME_COLOURS = {"none": "C0", "predictor": "C1", "smith": "C2"}
 _SCHEME_NAMES = {"none": "PI alone", "predictor": "PI + predictor", "smith": "PI + Smith"}
+
+
+def _log_scale(ax, x=False, y=True):
+    """Logarithmic scale on the chosen axes of ``ax``, labelled by decade, without minor ticks.
+
+    The minor ticks of a log axis (eight per decade, each a tick object, labelled
+    when the range is short) take about half the drawing time of these figures;
+    the decades are enough to read them.
+    """
+    if x:
+        ax.set_xscale("log")
+        ax.xaxis.set_minor_locator(NullLocator())
+    if y:
+        ax.set_yscale("log")
+        ax.yaxis.set_minor_locator(NullLocator())
 
 
 def plot_stability_map(table, markers=None, critical=None):
@@ -71,13 +87,13 @@ def plot_stability_map(table, markers=None, critical=None):
                     label=f"{label}" + (", Ki = 0 (at the edge)" if below else ""))
         if shown_markers:
             ax.legend(loc="upper left", fontsize=7)
-        ax.set_xscale("log")
-        ax.set_yscale("log")
+        _log_scale(ax, x=True, y=True)
         ax.set_title(_SCHEME_NAMES.get(scheme, scheme))
         ax.set_xlabel(r"$K_p$ [u/rad]")
         ax.grid(False)
     axes[0, 0].set_ylabel(r"$K_i$ [u/rad per sample]")
-    fig.colorbar(mesh, ax=axes[0].tolist(), label="IAE of a 1 rad step [rad s] (blank: unstable)")
+    fig.colorbar(mesh, ax=axes[0].tolist(),
+                 label="IAE of a 1 rad step [rad s] (blank: unstable)").minorticks_off()
     return fig
 
 
@@ -110,7 +126,7 @@ def plot_delay_mismatch(table):
             bad = part[~part["stable"]]
             ax.plot(bad["mismatch"], bad["iae"], "o", mfc="none", color=f"C{i}", ms=8)
     ax.plot([], [], "o", mfc="none", color="0.3", label="linearly unstable")
-    ax.set_yscale("log")
+    _log_scale(ax)
     ax.set_xlabel(r"delay mismatch $D - D_m$ [samples] (true minus assumed)")
     ax.set_ylabel("IAE [rad s]")
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0))
@@ -148,7 +164,7 @@ def plot_stability_limits_vs_delay(table, paper_with_delay=paper.CRITICAL_GAIN_W
               label=r"paper's eq. (6), $z^{-(d-1)}$")
     ax_k.plot([paper_delay], [paper_with_delay], "r*", ms=10, label="paper, Fig. 6")
     ax_k.plot([1], [paper_no_delay], "rX", ms=8, label="paper, Fig. 7 (no dead time)")
-    ax_k.set_yscale("log")
+    _log_scale(ax_k)
     ax_k.set_xlabel("delay d [samples]")
     ax_k.set_ylabel("critical gain K of the monic locus")
     ax_k.set_title("root locus of eq. (6): K / ((z-1)(z-0.564))")
@@ -158,7 +174,7 @@ def plot_stability_limits_vs_delay(table, paper_with_delay=paper.CRITICAL_GAIN_W
               label="PI + predictor, right delay")
     ax_p.plot(d, table["kp_predictor_fixed"], "s--", ms=3, color="C3",
               label=f"PI + predictor assuming d = {paper_delay}")
-    ax_p.set_yscale("log")
+    _log_scale(ax_p)
     ax_p.set_xlabel("true delay D [samples]")
     ax_p.set_ylabel(r"largest stable $K_p$ [u/rad]")
     ax_p.set_title(r"our loop ($z^{-(D-2)}$), channel gain 2")
