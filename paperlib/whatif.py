@@ -10,6 +10,7 @@ import itertools
 import numpy as np
 import pandas as pd
 from scipy import signal
+from scipy.linalg import solve_discrete_lyapunov
 
 from . import paper
 from .cases import make_cases
@@ -19,7 +20,7 @@ from .signals import prbs
 from .stability import critical_kp, loop_poles, spectral_radius
 
 __all__ = ["bias_summary", "delay_mismatch", "estimator_bias", "loop_response_and_poles",
-           "simulate_coloured", "stability_map"]
+           "prediction_noise_gain", "simulate_coloured", "stability_map", "what_if_summary"]
 
 
 def stability_map(model, kp_grid, ki_grid, schemes=("none", "predictor"), horizon=None,
@@ -301,3 +302,133 @@ def loop_response_and_poles(model, kp, ki, *, predictor=True, horizon=None, true
             "theta_fed": run.theta_fed[:, 0], "critical_kp": k_c, "gains": gains,
             "poles": poles, "poles_now": loop_poles(model, case)[0],
             "predictor": bool(predictor)}
+
+
+def prediction_noise_gain(model, process_stds, measurement_std, horizon=None):
+    """White camera noise on the heading prediction, per unit of noise, in closed form.
+
+    With no input the filtered state of the theta line obeys
+    ``s_k = F s_{k-1} + M z_k``, ``F = (I - M C) A`` (``A`` the companion matrix
+    of ``a1, a2``, ``C = [1, 0]``, ``M`` the gain of
+    :func:`paperlib.observer.steady_state_gain`), and the ``h``-step
+    prediction is ``C A^h s_k``. Its response to white noise of unit variance
+    has the standard deviation ``sqrt(sum_k (C A^h F^k M)^2) = sqrt(C A^h X (C A^h)^T)``
+    with ``X = F X F^T + M M^T`` (a discrete Lyapunov equation,
+    :func:`scipy.linalg.solve_discrete_lyapunov`). The paper's
+    predictor is ``M = [1, 0]`` (it takes the measurements as the state), for
+    which this is ``sqrt(alpha^2 + beta^2)`` of
+    :func:`paperlib.controller.predictor_coefficients`.
+
+    Parameters
+    ----------
+    model : RobotModel
+        The theta line (``a1, a2``) and the delay (``h = D - 1`` by default).
+    process_stds : mapping
+        ``{label: q}``: the observer's unknown push per sample [rad]; ``None``
+        for the paper's predictor.
+    measurement_std : float
+        Camera noise the observer assumes [rad].
+    horizon : int, optional
+        Steps predicted (default ``D - 1``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Indexed by label: ``process_std`` [rad], ``gain_M0``, ``gain_M1`` (the
+        observer's gain ``M``) and ``noise_gain`` [-].
+    """
+    from .controller import channel_terms
+    from .observer import steady_state_gain
+
+    a1, a2, _, d = channel_terms(model)
+    h = d - 1 if horizon is None else int(horizon)
+    if h < 0:
+        raise ValueError(f"horizon must be a whole number of samples >= 0, got {horizon!r}.")
+    if not process_stds:
+        raise ValueError("process_stds is empty; give {label: q}, None for the paper's predictor.")
+    A = np.array([[a1, a2], [1.0, 0.0]])
+    row = np.linalg.matrix_power(A, h)[0]
+    rows = {}
+    for label, q in process_stds.items():
+        M = np.array([1.0, 0.0]) if q is None else steady_state_gain(a1, a2, float(q),
+                                                                     float(measurement_std))
+        F = (np.eye(2) - np.outer(M, [1.0, 0.0])) @ A
+        total = float(row @ solve_discrete_lyapunov(F, np.outer(M, M)) @ row)
+        rows[label] = {"process_std": np.nan if q is None else float(q), "gain_M0": M[0],
+                       "gain_M1": M[1], "noise_gain": np.sqrt(total)}
+    return pd.DataFrame(rows).T
+
+
+def what_if_summary(*, limits, near, mismatch, bias_table, robot, delay, n_seeds,
+                    notebook="09_what_if"):
+    """The numbers of notebook 09 beside the paper's, as a :class:`paperlib.summary.Summary`.
+
+    Parameters
+    ----------
+    limits : pandas.DataFrame
+        :func:`paperlib.stability.critical_gain_table` over the delays (with ``1`` and ``delay``).
+    near : pandas.DataFrame
+        The same table around ``delay`` (delay - 1 .. delay + 1).
+    mismatch : pandas.DataFrame
+        :func:`delay_mismatch` with the controller ``"PI + predictor, tuned"``.
+    bias_table : pandas.DataFrame
+        :func:`bias_summary`.
+    robot : pandas.DataFrame
+        :func:`paperlib.trials.trial_summary` of the robot trials, indexed by
+        ``model, scheme``, with the ``"eq. (5)"`` loops ``predictor`` and
+        ``observer`` (and optionally those of an identified model ``"PEM"``).
+    delay : int
+        The model's delay [samples].
+    n_seeds : int
+        Records per noise level of the estimator Monte Carlo.
+    notebook : str
+        Name of the record.
+
+    Returns
+    -------
+    paperlib.summary.Summary
+        Call ``.write()`` to store it.
+    """
+    from .summary import Summary
+
+    row = limits.set_index("delay").loc[delay]
+    at = mismatch.set_index(["controller", "mismatch", "gain_error"])["iae"]
+    top = bias_table.index.get_level_values("noise_level").max()
+    theta_a1 = bias_table.xs((top, "theta", "a1"), level=("noise_level", "line", "coefficient"))
+    rec = Summary(notebook)
+    rec.add("critical gain with delay (monic locus, z^-7)", paper.CRITICAL_GAIN_WITH_DELAY,
+            round(row.locus_gain_paper, 4), "", f"d = {delay}; {row.locus_gain:.4f} with "
+            f"z^-{delay - 2}")
+    rec.add("critical gain without delay", paper.CRITICAL_GAIN_NO_DELAY,
+            round(float(limits.set_index("delay").locus_gain_paper.loc[1]), 4), "",
+            "eq. (6) with no delay")
+    rec.add("largest Kp, PI alone", None, round(row.kp_plain, 4), "u/rad", f"D = {delay}")
+    rec.add("largest Kp, PI + predictor", None, round(row.kp_predictor, 4), "u/rad",
+            "full horizon")
+    rec.add("largest Kp, predictor one sample off", None,
+            round(float(near.kp_predictor_fixed.min()), 4), "u/rad", "model delay kept")
+    label = "PI + predictor, tuned"
+    rec.add("IAE tuned predictor, right / one sample off", None,
+            f"{at[(label, 0, 0.0)]:.3f} / {at[(label, 1, 0.0)]:.3f}", "rad s", "1 rad step, 15 s")
+    rec.add("bias of theta a1, LS / ELS", None,
+            f"{theta_a1.loc['ls', 'bias']:.4f} / {theta_a1.loc['els', 'bias']:.4f}", "",
+            f"noise level {top}, {n_seeds} records")
+    eq5 = robot.loc["eq. (5)"]
+    runs = int(eq5["runs"].min())
+    rec.add("robot, median IAE observer / paper's predictor", None,
+            f"{eq5.loc['observer', 'iae']:.3f} / {eq5.loc['predictor', 'iae']:.3f}", "rad s",
+            f"0.02 rad camera, {runs} seeds")
+    variance = eq5["command_variance"]
+    rec.add("robot, median command variance observer / paper's predictor", None,
+            f"{variance['observer'] / variance['predictor']:.2f}", "-",
+            f"u from 5 s on, {runs} seeds")
+    ratio = eq5["settling_ratio"]
+    rec.add("robot, settling ratio PI alone / loop: predictor, observer", None,
+            f"{ratio['predictor']:.2f}, {ratio['observer']:.2f}", "-", f"medians over {runs} seeds")
+    if "PEM" in robot.index.get_level_values(0):
+        pem = robot.loc["PEM"]
+        shown = [s for s in ("none", "predictor", "smith") if s in pem.index and s in eq5.index]
+        rec.add("robot, median IAE with the PEM model / eq. (5): " + ", ".join(shown), None,
+                ", ".join(f"{pem.loc[s, 'iae']:.3f} / {eq5.loc[s, 'iae']:.3f}" for s in shown),
+                "rad s", f"each tuned by notebook 08's rule on its model, {runs} seeds")
+    return rec
