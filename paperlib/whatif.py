@@ -374,7 +374,7 @@ def what_if_summary(*, limits, near, mismatch, bias_table, robot, delay, n_seeds
     bias_table : pandas.DataFrame
         :func:`bias_summary`.
     robot : pandas.DataFrame
-        :func:`paperlib.trials.trial_summary` of the robot trials, indexed by
+        :func:`paperlib.experiments.trial_summary` of the robot trials, indexed by
         ``model, scheme``, with the ``"eq. (5)"`` loops ``predictor`` and
         ``observer`` (and optionally those of an identified model ``"PEM"``).
     delay : int

@@ -4,8 +4,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from paperlib import cases, stability, trials, tuning, whatif
+from paperlib import cases, stability, tuning, whatif
 from paperlib.controller import channel_terms, predictor_coefficients
+from paperlib.experiments import tuned_trials as trials
 from paperlib.model import PAPER_MODEL
 from paperlib.observer import ThetaObserver, steady_state_gain
 

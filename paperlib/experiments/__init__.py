@@ -21,6 +21,12 @@ Section 6 (control):
 * :mod:`~paperlib.experiments.compensation` - the metrics of those steps
   (Fig. 10) and where the two compensators part.
 
+Beyond the paper:
+
+* :mod:`~paperlib.experiments.tuned_trials` - the loops of any controller model
+  (eq. 5, or one identified from the data) tuned by one rule and run on the
+  VirtualRobot, compared by medians over the camera seeds.
+
 Every public name of these modules is importable from here; the model checks
 :func:`validation_residuals`, :func:`validation_scores`, :func:`whiteness_summary`
 and :func:`whiteness_table` live in :mod:`paperlib.identify` and are re-exported
@@ -77,15 +83,29 @@ from .stored_studies import (
     stored_or_run,
     write_studies,
 )
+from .tuned_trials import (
+    ROBOT_RULE,
+    SUMMARY_METRICS,
+    format_summary,
+    integrator_leak,
+    model_ratios,
+    seeds_lower,
+    trial_summary,
+    tune_and_trial,
+    tune_schemes,
+    with_theta_sum,
+)
 
 __all__ = [
     "ESTIMATORS",
     "FINE_SCALE",
     "LAG_VARIANTS",
+    "MonteCarlo",
+    "ROBOT_RULE",
     "STUDIES",
     "STUDY_ESTIMATORS",
+    "SUMMARY_METRICS",
     "WALL_FREE_SCALE",
-    "MonteCarlo",
     "add_position_noise",
     "amplitude_study",
     "best_settling",
@@ -104,9 +124,12 @@ __all__ = [
     "excitation_summary",
     "fast_sampled_record",
     "fig10_summary",
+    "format_summary",
     "heading_loop",
     "input_lag_study",
+    "integrator_leak",
     "load_studies",
+    "model_ratios",
     "noise_free_record",
     "open_closed_loop_study",
     "prbs_run",
@@ -115,14 +138,19 @@ __all__ = [
     "run_study",
     "sampling_time_records",
     "sampling_time_study",
+    "seeds_lower",
     "speed_gain",
     "stored_or_run",
     "trial_metrics",
+    "trial_summary",
+    "tune_and_trial",
+    "tune_schemes",
     "turn_gain",
     "validation_residuals",
     "validation_scores",
     "walls_study",
     "whiteness_summary",
     "whiteness_table",
+    "with_theta_sum",
     "write_studies",
 ]

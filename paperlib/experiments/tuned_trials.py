@@ -12,12 +12,12 @@ their interquartile range (:func:`trial_summary`). :func:`integrator_leak` and
 import numpy as np
 import pandas as pd
 
-from . import paper
-from .controller import SCHEMES, channel_terms
-from .experiments.orientation import robot_trials
-from .model import RobotModel
-from .robot import DEFAULT_PARAMS
-from .tuning import SIMC_INTEGRAL_FACTOR, tune_pi_simc
+from .. import paper
+from ..controller import SCHEMES, channel_terms
+from ..model import RobotModel
+from ..robot import DEFAULT_PARAMS
+from ..tuning import SIMC_INTEGRAL_FACTOR, tune_pi_simc
+from .orientation import robot_trials
 
 __all__ = ["ROBOT_RULE", "SUMMARY_METRICS", "format_summary", "integrator_leak", "model_ratios",
            "seeds_lower", "trial_summary", "tune_and_trial", "tune_schemes", "with_theta_sum"]
