@@ -27,7 +27,8 @@ __all__ = ["PAPER_MODEL", "RobotModel", "paper", "setup", "versions"]
 
 #: Submodules reachable as attributes after ``import paperlib as pl`` (imported on first use).
 SUBMODULES = ("cases", "checks", "controller", "datasets", "experiments",
-              "figures", "identify", "loops", "metrics", "model", "paths", "robot", "rootlocus",
+              "figures", "identify", "loops", "metrics", "model", "paths", "robot",
+              "robot_params", "rootlocus",
               "signals", "stability", "summary", "tuning", "whatif",
               "fleet", "fleet_loops", "motion", "observer", "path_following", "plants",
               "position")
