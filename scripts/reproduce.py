@@ -40,12 +40,16 @@ def stored_kernelspec(name="python3"):
 def execute(path, in_place):
     """Run one notebook from a fresh kernel in notebooks/; return seconds taken."""
     nb = nbformat.read(path, as_version=4)
-    client = NotebookClient(nb, timeout=300, kernel_name="python3",
+    # record_timing=False: no execution time stamps in the cells' metadata, so re-running an
+    # unchanged notebook leaves its file unchanged
+    client = NotebookClient(nb, timeout=300, kernel_name="python3", record_timing=False,
                             resources={"metadata": {"path": str(NOTEBOOKS)}})
     start = time.perf_counter()
     client.execute()
     seconds = time.perf_counter() - start
     if in_place:
+        for cell in nb.cells:
+            cell.metadata.pop("execution", None)      # time stamps an earlier run may have left
         nb.metadata.pop("widgets", None)
         nb.metadata.kernelspec = stored_kernelspec()
         nbformat.write(nb, path)
