@@ -5,7 +5,6 @@ generator for batches of closed loops."""
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
 
 __all__ = ["InputSpectrum", "gaussian_noise", "input_spectrum", "noise_keys", "noise_pair",
            "piecewise", "prbs", "step"]
@@ -50,6 +49,8 @@ def prbs(n, amplitude, hold=1, seed=0):
     state = rng.integers(0, 2, nbits)
     if not state.any():
         state[0] = 1          # the all-zero state is the one the register cannot leave
+    from scipy import signal  # on first use: importing scipy.signal costs seconds
+
     bits, _ = signal.max_len_seq(nbits, state=state, length=bits_needed)
     return amplitude * (2.0 * np.repeat(bits, hold)[:n] - 1.0)
 
@@ -119,6 +120,8 @@ def input_spectrum(u, dt, max_lag=40):
     c = x - x.mean()
     if not c.any():
         raise ValueError("u is constant: its autocorrelation is undefined; pass a varying input.")
+    from scipy import signal
+
     r = signal.correlate(c, c, mode="full", method="fft")[len(c) - 1:len(c) + max_lag]
     f, p = signal.periodogram(x, fs=1 / dt, detrend="constant")
     db = 10 * np.log10(np.maximum(p[1:], 1e-300) / p[1:].max())

@@ -8,7 +8,6 @@ from :func:`characteristic_polynomial` beside its nonlinear runs.
 
 import numpy as np
 import pandas as pd
-from scipy import signal
 
 from .cases import controller_for_cases, make_cases, validate_cases
 from .checks import check_whole_numbers
@@ -562,6 +561,8 @@ def loop_margins(model, loops, *, plant=None, max_gain=1e3, max_extra_delay=200,
             extra += 1
         # noise n on the measured heading -> u = -C M n / (1 + L)
         t_num = np.convolve(np.convolve(p["pi_num"], p["meas"]), p["inner_den"])
+        from scipy import signal  # on first use: importing scipy.signal costs seconds
+
         impulse = signal.lfilter(t_num, closed, np.r_[1.0, np.zeros(n_noise - 1)])
         rows[label] = {"gain_margin": float(gm), "gain_margin_exact": float(gm_exact),
                        "phase_margin": float(pm), "crossover": float(wgc * model.dt),

@@ -12,7 +12,6 @@ from matplotlib.colors import LogNorm
 from matplotlib.ticker import NullLocator
 
 from .. import paper
-from .. import whatif as wi
 
 __all__ = ["SCHEME_COLOURS", "interactive_panel", "plot_delay_mismatch", "plot_estimator_bias",
            "plot_response_and_locus", "plot_stability_limits_vs_delay", "plot_stability_map"]
@@ -323,6 +322,8 @@ def interactive_panel(model, kp=0.015, ki=0.0, predictor=False, gain_error=0.0):
         "gain_error": w.FloatSlider(gain_error, min=-0.5, max=0.5, step=0.05,
                                     description="model gain error", style=style),
     }
+
+    from .. import whatif as wi  # on first use: it imports scipy.signal (seconds)
 
     def draw(**settings):
         fig = plot_response_and_locus(wi.loop_response_and_poles(model, **settings))
