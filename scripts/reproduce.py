@@ -21,6 +21,7 @@ from pathlib import Path
 import nbformat
 from jupyter_client.kernelspec import KernelSpecManager
 from nbclient import NotebookClient
+from nbconvert.preprocessors import CoalesceStreamsPreprocessor
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = ROOT / "notebooks"
@@ -48,6 +49,9 @@ def execute(path, in_place):
     client.execute()
     seconds = time.perf_counter() - start
     if in_place:
+        # one stream output per run of prints: how the kernel happened to flush them does not
+        # change the file
+        nb, _ = CoalesceStreamsPreprocessor().preprocess(nb, {})
         for cell in nb.cells:
             cell.metadata.pop("execution", None)      # time stamps an earlier run may have left
         nb.metadata.pop("widgets", None)
