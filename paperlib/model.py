@@ -320,6 +320,27 @@ class RobotModel:
         """
         import control  # imported on first use: ``import paperlib`` does not pay its 3 s
 
+        num, den = self.theta_polynomials(extra_delay, single_input=single_input)
+        if single_input:
+            return control.tf(num, den, self.dt, inputs=["u"], outputs=["theta"], name="G")
+        return control.tf([num], [[den, den]], self.dt,
+                          inputs=["u1", "u2"], outputs=["theta"], name="theta_channel")
+
+    def theta_polynomials(self, extra_delay=0, single_input=True):
+        """Numerator and denominator of :meth:`theta_tf` (powers of ``z``, highest first).
+
+        The same coefficients without python-control, for computations that
+        need only the polynomials (e.g.
+        :func:`paperlib.stability.loop_critical_gain`).
+
+        Returns
+        -------
+        num : numpy.ndarray or list of two numpy.ndarray
+            ``K z^(2-d)`` padding for ``single_input=True`` (``K``: :meth:`theta_gain`),
+            else the numerators of ``u1`` and ``u2``.
+        den : numpy.ndarray
+            ``z^(d-2) (z^2 - a1 z - a2)``.
+        """
         if int(extra_delay) != extra_delay or extra_delay < 0:
             raise ValueError(f"extra_delay must be a whole number >= 0, got {extra_delay!r}.")
         a1, a2, b1, b2 = self.coefficients["theta"]
@@ -327,10 +348,8 @@ class RobotModel:
         den = np.polymul([1.0, -a1, -a2], np.r_[1.0, np.zeros(max(total - 2, 0))])
         shift = np.r_[1.0, np.zeros(max(2 - total, 0))]   # z^(2-d) when d < 2
         if single_input:
-            return control.tf(self.theta_gain() * shift, den, self.dt,
-                              inputs=["u"], outputs=["theta"], name="G")
-        return control.tf([[b1 * shift, b2 * shift]], [[den, den]], self.dt,
-                          inputs=["u1", "u2"], outputs=["theta"], name="theta_channel")
+            return self.theta_gain() * shift, den
+        return [b1 * shift, b2 * shift], den
 
 
 #: Eq. (5): the model identified in the paper (T = 27 ms, d = 8, 10 ELS iterations).

@@ -22,8 +22,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["LOCUS_POINTS", "RootLocus", "critical_gain", "critical_poles", "delay_free_locus",
-           "dead_time_locus", "locus_branches", "locus_gains", "locus_map", "monic_theta_tf",
+__all__ = ["LOCUS_POINTS", "RootLocus", "critical_gain", "critical_gain_of_polynomials",
+           "critical_poles", "dead_time_locus", "delay_free_locus", "locus_branches",
+           "locus_gains", "locus_map", "monic_theta_polynomials", "monic_theta_tf",
            "poles_at_gain", "schur_stable"]
 
 #: Locus gains per branch of :func:`locus_gains` (log-spaced around the critical gain).
@@ -73,6 +74,16 @@ def monic_theta_tf(model, extra_delay=0):
     return model.theta_tf(extra_delay=extra_delay, single_input=True) / model.theta_gain()
 
 
+def monic_theta_polynomials(model, extra_delay=0):
+    """Numerator and denominator of :func:`monic_theta_tf`, without python-control.
+
+    ``(z^(2-d) padding, z^(d-2) (z^2 - a1 z - a2))``: the locus of the paper as
+    polynomials for :func:`critical_gain_of_polynomials`.
+    """
+    num, den = model.theta_polynomials(extra_delay, single_input=True)
+    return num / model.theta_gain(), den
+
+
 def _crossing_gain(num, den, point):
     """K = -den/num at a point of the stability boundary (complex)."""
     return -np.polyval(den, point) / np.polyval(num, point)
@@ -120,9 +131,24 @@ def critical_gain(sys):
     >>> round(critical_gain(control.tf([1], [1, 3, 2, 0])), 6)   # K / (s (s+1) (s+2))
     6.0
     """
+    return critical_gain_of_polynomials(*_siso_polynomials(sys))
+
+
+def critical_gain_of_polynomials(num, den, discrete=True):
+    """:func:`critical_gain` of ``G = num / den`` given as polynomials (highest power first).
+
+    The same computation without building a python-control system (whose
+    import costs seconds); ``discrete`` selects the unit circle (True) or the
+    imaginary axis (False) as the stability boundary.
+    """
     from scipy.optimize import brentq
 
-    num, den, discrete = _siso_polynomials(sys)
+    num = np.trim_zeros(np.atleast_1d(np.asarray(num, dtype=float)), "f")
+    den = np.trim_zeros(np.atleast_1d(np.asarray(den, dtype=float)), "f")
+    if num.size == 0 or not np.any(num):
+        raise ValueError("the numerator is zero; 1 + K G = 0 has no locus to follow.")
+    if not (np.isfinite(num).all() and np.isfinite(den).all()):
+        raise ValueError("num or den has NaN or inf coefficients; give finite polynomials.")
     scale = np.abs(den).max() / np.abs(num).max()
     tiny = 1e-9 * scale
     candidates = []

@@ -13,7 +13,7 @@ from .cases import controller_for_cases, make_cases, validate_cases
 from .checks import check_whole_numbers
 from .controller import SCHEMES, default_horizon
 from .model import RobotModel
-from .rootlocus import critical_gain, monic_theta_tf, schur_stable
+from .rootlocus import critical_gain_of_polynomials, monic_theta_polynomials, schur_stable
 
 __all__ = ["characteristic_polynomial", "critical_gain_table", "critical_gain_vs_delay",
            "critical_kp", "loop_critical_gain", "loop_margins", "loop_poles", "loop_polynomials",
@@ -273,7 +273,9 @@ def loop_critical_gain(model, scheme="none", horizon=None):
         raise ValueError(f"unknown scheme {scheme!r}; use one of {list(SCHEMES)}.")
     h = int(default_horizon(scheme, model.delay, np.nan if horizon is None else horizon))
     remaining = max(model.delay - h, 1)
-    return critical_gain(model.with_changes(delay=remaining).theta_tf(single_input=True))
+    # the polynomials of theta_tf(single_input=True), without importing python-control
+    return critical_gain_of_polynomials(
+        *model.with_changes(delay=remaining).theta_polynomials(single_input=True))
 
 
 
@@ -337,7 +339,8 @@ def _locus_limits(model, totals):
     """
     # one exact root-locus computation per distinct delay (each a polynomial problem of its
     # own degree)
-    known = {int(n): critical_gain(monic_theta_tf(model.with_changes(delay=int(n))))
+    known = {int(n): critical_gain_of_polynomials(
+                 *monic_theta_polynomials(model.with_changes(delay=int(n))))
              for n in np.unique(totals)}
     return np.array([known[int(n)] for n in totals], dtype=float)
 

@@ -13,7 +13,7 @@ import pandas as pd
 from . import paper
 from .cases import make_cases
 from .loops import simulate_cases
-from .rootlocus import critical_gain, monic_theta_tf
+from .rootlocus import critical_gain_of_polynomials, monic_theta_polynomials
 from .stability import loop_critical_gain
 
 __all__ = ["SIMC_INTEGRAL_FACTOR", "gain_margin_gains", "integrating_gain", "simc_integral_gain",
@@ -307,12 +307,12 @@ def gain_margin_gains(model, gain_margin, *, factor=SIMC_INTEGRAL_FACTOR, extra_
         raise ValueError(f"extra_delay must be a whole number of samples >= 0, got "
                          f"{extra_delay!r}.")
     h = model.delay - 1 if horizon is None else int(horizon)
-    loci = {"none": ("Fig. 6", monic_theta_tf(model, extra_delay=int(extra_delay)), 0),
-            "predictor": ("Fig. 7", monic_theta_tf(model.with_changes(delay=2)), h)}
+    loci = {"none": ("Fig. 6", monic_theta_polynomials(model, extra_delay=int(extra_delay)), 0),
+            "predictor": ("Fig. 7", monic_theta_polynomials(model.with_changes(delay=2)), h)}
     k, k_int = model.theta_gain(), integrating_gain(model)
     rows = []
-    for scheme, (locus, tf, steps) in loci.items():
-        k_c = critical_gain(tf)
+    for scheme, (locus, (num, den), steps) in loci.items():
+        k_c = critical_gain_of_polynomials(num, den)
         kp = k_c / k / gain_margin
         rows.append({"scheme": scheme, "locus": locus, "critical_locus_gain": k_c,
                      "critical_kp": k_c / k, "gain_margin": float(gain_margin), "kp": kp,

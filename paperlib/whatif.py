@@ -9,8 +9,6 @@ import itertools
 
 import numpy as np
 import pandas as pd
-from scipy import signal
-from scipy.linalg import solve_discrete_lyapunov
 
 from . import paper
 from .cases import make_cases
@@ -159,6 +157,8 @@ def simulate_coloured(model, u1, u2, noise_level, noise_ma=(0.8, 0.3), seed=0):
     rng = np.random.default_rng(seed)
     u1d = np.r_[np.zeros(d), u1][:n]
     u2d = np.r_[np.zeros(d), u2][:n]
+    from scipy import signal  # on first use: importing scipy.signal costs seconds
+
     ma = np.r_[1.0, np.asarray(noise_ma, dtype=float)]
     noise = {}
     for c in ("theta", "x", "y"):            # the draw order of the shipped studies
@@ -337,6 +337,8 @@ def prediction_noise_gain(model, process_stds, measurement_std, horizon=None):
         Indexed by label: ``process_std`` [rad], ``gain_M0``, ``gain_M1`` (the
         observer's gain ``M``) and ``noise_gain`` [-].
     """
+    from scipy.linalg import solve_discrete_lyapunov
+
     from .controller import channel_terms
     from .observer import steady_state_gain
 

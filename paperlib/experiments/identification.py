@@ -18,7 +18,6 @@ every study loops over independent runs; each fit is vectorised.
 
 import numpy as np
 import pandas as pd
-from scipy import signal
 
 from .. import paper
 from ..checks import COLUMNS, check_positive, check_seeds
@@ -174,6 +173,8 @@ def disturbance_torque(n, std, pole, seed):
         raise ValueError(f"pole must lie in [0, 1) for a stationary disturbance, got {pole!r}.")
     if not (np.isfinite(std) and std >= 0):
         raise ValueError(f"std must be a torque >= 0 N m, got {std!r}.")
+    from scipy import signal  # on first use: importing scipy.signal costs seconds
+
     white = np.random.default_rng(seed).standard_normal(int(n))
     return std * np.sqrt(1 - pole ** 2) * signal.lfilter([1.0], [1.0, -pole], white)
 

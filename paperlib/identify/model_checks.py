@@ -4,7 +4,6 @@ compare several models (validation scores, Ljung-Box whiteness on estimation and
 
 import numpy as np
 import pandas as pd
-from scipy import signal
 
 from ..checks import check_whole_numbers
 from ..model import OUTPUTS, RobotModel
@@ -42,6 +41,8 @@ def validation_residuals(model, data, whiten=False):
     predicted = model.predict(data, 1)
     errors = data[list(OUTPUTS)].astype(float) - predicted[list(OUTPUTS)]
     if whiten:
+        from scipy import signal  # on first use: importing scipy.signal costs seconds
+
         ok = errors.notna().all(axis=1).to_numpy()
         for line in OUTPUTS:
             c = model.noise[line].to_numpy(dtype=float)

@@ -30,7 +30,6 @@ each solve is textbook (Ljung, *System Identification*, 2nd ed., ch. 7 and 10).
 
 import numpy as np
 import pandas as pd
-from scipy import optimize, signal
 
 from ..model import COEFFICIENT_NAMES, OUTPUTS, RobotModel
 from .common import NA, check_count
@@ -74,6 +73,20 @@ def reflect_into_unit_circle(poly):
     return np.real(np.poly(roots))
 
 
+def _lfilter(b, a, x, **kwargs):
+    """:func:`scipy.signal.lfilter`, imported on first use (its import costs seconds)."""
+    from scipy.signal import lfilter
+
+    return lfilter(b, a, x, **kwargs)
+
+
+def _lfiltic(b, a, y):
+    """:func:`scipy.signal.lfiltic`, imported on first use."""
+    from scipy.signal import lfiltic
+
+    return lfiltic(b, a, y=y)
+
+
 def _lagged(values, j):
     """``values`` delayed by ``j`` samples, zero before the start."""
     out = np.zeros_like(values)
@@ -104,15 +117,15 @@ class _ArmaxLine:
 
     def residual(self, x):
         w = self.target - self.basis @ x[:self.p]
-        return signal.lfilter([1.0], self._c(x), w)
+        return _lfilter([1.0], self._c(x), w)
 
     def jacobian(self, x):
         c = self._c(x)
-        eps = signal.lfilter([1.0], c, self.target - self.basis @ x[:self.p])
+        eps = _lfilter([1.0], c, self.target - self.basis @ x[:self.p])
         jac = np.empty((len(eps), self.p + self.q))
-        jac[:, :self.p] = -signal.lfilter([1.0], c, self.basis, axis=0)
+        jac[:, :self.p] = -_lfilter([1.0], c, self.basis, axis=0)
         for j in range(1, self.q + 1):
-            jac[:, self.p + j - 1] = -signal.lfilter([1.0], c, _lagged(eps, j))
+            jac[:, self.p + j - 1] = -_lfilter([1.0], c, _lagged(eps, j))
         return jac
 
     def covariance_map(self):
@@ -141,8 +154,8 @@ class _OutputErrorLine:
     def _simulate(self, x):
         a = np.r_[1.0, -x[:NA]]
         drive = self.forcing @ x[NA:self.p]
-        zi = signal.lfiltic([1.0], a, y=self.initial)
-        yhat, _ = signal.lfilter([1.0], a, drive, zi=zi)
+        zi = _lfiltic([1.0], a, self.initial)
+        yhat, _ = _lfilter([1.0], a, drive, zi=zi)
         return yhat, a
 
     def residual(self, x):
@@ -156,8 +169,8 @@ class _OutputErrorLine:
             lagged = np.empty(n)
             lagged[:i] = self.initial[:i][::-1]     # yhat before the first row is measured
             lagged[i:] = yhat[:-i]
-            jac[:, i - 1] = -signal.lfilter([1.0], a, lagged)
-        jac[:, NA:] = -signal.lfilter([1.0], a, self.forcing, axis=0)
+            jac[:, i - 1] = -_lfilter([1.0], a, lagged)
+        jac[:, NA:] = -_lfilter([1.0], a, self.forcing, axis=0)
         return jac
 
     def covariance_map(self):
@@ -202,6 +215,8 @@ def fit_pem(data, delay=8, noise="armax", noise_order=2, max_nfev=100):
         Bad data, a delay not smaller than the data, too few samples, an
         unknown noise model, or regressors that the inputs do not excite.
     """
+    from scipy.optimize import least_squares  # on first use, like scipy.signal
+
     if noise not in NOISE_MODELS:
         raise ValueError(f"noise must be one of {list(NOISE_MODELS)}, got {noise!r}.")
     noise_order = check_count(noise_order, "noise_order", 1)
@@ -219,7 +234,7 @@ def fit_pem(data, delay=8, noise="armax", noise_order=2, max_nfev=100):
         prob = problem(phi, target, q)
         c0 = reflect_into_unit_circle(np.r_[1.0, start.noise[line].to_numpy()])[1:]
         x0 = prob.start(start.coefficients[line].to_numpy(), c0)
-        sol = optimize.least_squares(prob.residual, x0, jac=prob.jacobian, method="lm",
+        sol = least_squares(prob.residual, x0, jac=prob.jacobian, method="lm",
                                      x_scale="jac", max_nfev=max_nfev,
                                      xtol=1e-12, ftol=1e-12, gtol=1e-12)
         x = sol.x

@@ -4,7 +4,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
-from scipy import signal, stats
 
 from ..checks import validate_data
 from ..model import OUTPUTS, RobotModel
@@ -172,6 +171,8 @@ def residual_correlations(residuals, u, max_lag=20):
     v_norm = np.sqrt(np.sum(v_val ** 2, axis=0))
     if np.any(e_norm == 0) or np.any(v_norm == 0):
         raise ValueError("a residual or input column is constant; correlations are undefined.")
+    from scipy import signal  # on first use: importing scipy.signal costs seconds
+
     middle = n - 1
     auto = {}
     for i, name in enumerate(e.columns):
@@ -220,6 +221,8 @@ def ljung_box(residuals, lags=20, fitted=0):
     fitted = check_count(fitted, "fitted", 0)
     if fitted >= lags:
         raise ValueError(f"fitted ({fitted}) must be smaller than lags ({lags}).")
+    from scipy.stats import chi2  # on first use: importing scipy.stats costs a second
+
     rows = {}
     for name in e.columns:
         x = e[name].to_numpy(dtype=float)
@@ -232,7 +235,7 @@ def ljung_box(residuals, lags=20, fitted=0):
         k = np.arange(1, lags + 1)
         q = float(n * (n + 2) * np.sum(r[1:] ** 2 / (n - k)))
         dof = lags - fitted
-        rows[name] = (q, dof, float(stats.chi2.sf(q, dof)), n)
+        rows[name] = (q, dof, float(chi2.sf(q, dof)), n)
     table = pd.DataFrame.from_dict(rows, orient="index",
                                    columns=["statistic", "dof", "p_value", "n"])
     return table.astype({"dof": int, "n": int})
@@ -244,6 +247,8 @@ def normalised_autocorrelation(x, max_lag):
     Raises ValueError for a constant (all-zero) signal, whose autocorrelation
     is undefined.
     """
+    from scipy import signal  # on first use: importing scipy.signal costs seconds
+
     x = np.asarray(x, dtype=float)
     full = signal.correlate(x, x, mode="full", method="fft")
     middle = len(x) - 1
