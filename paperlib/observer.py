@@ -395,8 +395,9 @@ class ObserverPredictor(RecursivePredictor):
     def __init__(self, model=PAPER_MODEL, n=1, outputs=OUTPUTS, horizon=None,
                  measurement_std=None, process_std=None, delay=None, filtered=None):
         super().__init__(model, n, outputs, horizon, delay)
-        r = camera_noise_std() if measurement_std is None else dict(measurement_std)
-        q = dict(r) if process_std is None else dict(process_std)
+        r = camera_noise_std() if measurement_std is None else _per_output(measurement_std,
+                                                                           "measurement_std")
+        q = dict(r) if process_std is None else _per_output(process_std, "process_std")
         missing = [c for c in self.outputs if c not in r or c not in q]
         if missing:
             raise ValueError(f"measurement_std and process_std need a value for {missing}.")
@@ -410,6 +411,16 @@ class ObserverPredictor(RecursivePredictor):
         gain = np.array([self.gains[c] for c in self.outputs]).T[:, :, None]    # (2, m, 1)
         self._gain = np.where(filtered, gain, self._gain)
         self._raw = ~filtered
+
+
+def _per_output(values, name):
+    """``{output: std}`` from a mapping; anything else is refused with the expected form."""
+    from collections.abc import Mapping
+
+    if not isinstance(values, Mapping):
+        raise ValueError(f"{name} must be a dict {{output: std}} (px for x and y, rad for "
+                         f"theta), e.g. camera_noise_std(); got {values!r}.")
+    return dict(values)
 
 
 def predict_record(predictor, data, horizon=None):
@@ -446,13 +457,36 @@ def predict_record(predictor, data, horizon=None):
     predictor.reset(z[0])
     out_rows = len(clean) - h
     if out_rows > 0:
-        out[h] = predictor.predict(h)[0]
-    for k in range(1, out_rows):
-        predictor.update(z[k], u[k - 1])
-        out[k + h] = predictor.predict(h)[0]
+        # the filter runs sample by sample; the h-step predictions from its states do not feed
+        # back, so they run once for all samples (the same line steps as predict(), one
+        # column per sample instead of one call per sample)
+        now = np.empty((len(predictor.outputs), out_rows))
+        prev = np.empty_like(now)
+        now[:, 0], prev[:, 0] = predictor._now[:, 0], predictor._prev[:, 0]
+        for k in range(1, out_rows):
+            predictor.update(z[k], u[k - 1])
+            now[:, k], prev[:, k] = predictor._now[:, 0], predictor._prev[:, 0]
+        out[h:h + out_rows] = _predict_columns(predictor, now, prev, u, h).T
     result = pd.DataFrame(out, index=data.index, columns=list(predictor.outputs))
     result.insert(0, "t", clean["t"].to_numpy())
     return result
+
+
+def _predict_columns(predictor, now, prev, u, h):
+    """:meth:`RecursivePredictor.predict` ``(h)`` from the state of each sample ``k`` at once.
+
+    ``now``, ``prev``: ``(outputs, K)`` states after the update of sample ``k``;
+    ``u``: ``(>= K, 2)`` commands, row ``s`` sent at sample ``s``. Step ``j``
+    uses the command sent at ``k + j - d``, or the last one sent (``k - 1``),
+    zero before the start, as :meth:`RecursivePredictor._sent` does.
+    """
+    k = np.arange(now.shape[1])
+    d = int(predictor.delay[0])
+    for j in range(1, h + 1):
+        rows = np.minimum(k - d + j, k - 1)
+        sent = np.where(rows >= 0, u[np.maximum(rows, 0)].T, 0.0)
+        now, prev = predictor._line_step(now, prev, sent), now
+    return now
 
 
 def noise_gain(predictor, horizon=None, samples=4000, seed=0):

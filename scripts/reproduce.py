@@ -86,12 +86,13 @@ def main(argv=None):
     start = time.perf_counter()
     total = 0.0
     # Notebooks are independent (each reads data/ and writes its own figures), so they can
-    # run side by side; results are printed in notebook order as they complete.
+    # run side by side; results are printed in notebook order. The later notebooks are the
+    # longer ones, so they start first (the last to finish is then a short one).
     jobs = min(args.jobs, len(paths))
     with ProcessPoolExecutor(max_workers=jobs) as pool:
-        futures = [pool.submit(execute, path, args.in_place) for path in paths]
-        for path, future in zip(paths, futures, strict=True):
-            seconds = future.result()
+        futures = {path: pool.submit(execute, path, args.in_place) for path in reversed(paths)}
+        for path in paths:
+            seconds = futures[path].result()
             total += seconds
             print(f"{path.name:45s} {seconds:6.1f} s", flush=True)
     wall = time.perf_counter() - start

@@ -239,3 +239,37 @@ def test_batched_theta_observer_is_the_one_case_observer_per_case():
         ThetaObserverBatch(PAPER_MODEL, 0)
     with pytest.raises(ValueError, match="whole number"):
         batch.predict(2.5)
+
+
+def _one_call_per_sample(predictor, data, horizon):
+    """predict_record as a loop of update() and predict() (the online use it replays)."""
+    z = data[list(predictor.outputs)].to_numpy()
+    u = data[["u1", "u2"]].to_numpy()
+    out = np.full((len(data), len(predictor.outputs)), np.nan)
+    predictor.reset(z[0])
+    out[horizon] = predictor.predict(horizon)[0]
+    for k in range(1, len(data) - horizon):
+        predictor.update(z[k], u[k - 1])
+        out[k + horizon] = predictor.predict(horizon)[0]
+    return out
+
+
+@pytest.mark.parametrize("horizon", [1, 7, 12])
+@pytest.mark.parametrize("make", [lambda: RecursivePredictor(),
+                                  lambda: ObserverPredictor(),
+                                  lambda: RecursivePredictor(outputs=("theta",), delay=3)])
+def test_predict_record_equals_update_and_predict_at_every_sample(make, horizon):
+    # horizons past d - 1 hold the last command sent; all predictions from one batch of states
+    rng = np.random.default_rng(3)
+    data = _record(300)
+    data[["x", "y", "theta"]] += rng.normal(0, [0.5, 0.5, 0.02], (len(data), 3))
+    predictor = make()
+    got = predict_record(predictor, data, horizon)[list(predictor.outputs)].to_numpy()
+    np.testing.assert_array_equal(got, _one_call_per_sample(make(), data, horizon))
+
+
+def test_observer_refuses_a_bare_number_for_the_noise_levels():
+    with pytest.raises(ValueError, match="measurement_std must be a dict"):
+        ObserverPredictor(measurement_std=0.5)
+    with pytest.raises(ValueError, match="process_std must be a dict"):
+        ObserverPredictor(process_std=0.5)

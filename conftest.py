@@ -1,0 +1,16 @@
+"""pytest settings for the notebooks run under nbval (``make test``).
+
+The later notebooks are the longer ones; with two notebooks at a time
+(``-n 2 --dist loadfile``) they are handed out first, so the run does not end
+on one long notebook while the other worker is idle.
+"""
+
+
+def pytest_collection_modifyitems(items):
+    notebooks = [item for item in items if item.path.suffix == ".ipynb"]
+    if not notebooks:
+        return
+    others = [item for item in items if item.path.suffix != ".ipynb"]
+    # a stable sort keeps each notebook's cells in order
+    notebooks.sort(key=lambda item: item.path.name, reverse=True)
+    items[:] = others + notebooks
