@@ -43,7 +43,10 @@ def execute(path, in_place):
     nb = nbformat.read(path, as_version=4)
     # record_timing=False: no execution time stamps in the cells' metadata, so re-running an
     # unchanged notebook leaves its file unchanged
+    # shutdown_kernel="immediate": every output has arrived when execute() returns, so the
+    # kernel is stopped at once instead of waiting half a second for it to exit (as nbval does)
     client = NotebookClient(nb, timeout=300, kernel_name="python3", record_timing=False,
+                            shutdown_kernel="immediate",
                             resources={"metadata": {"path": str(NOTEBOOKS)}})
     start = time.perf_counter()
     client.execute()
