@@ -127,6 +127,18 @@ def default_horizon(scheme, delay, horizon=None):
     return np.where(scheme == "none", 0, chosen).astype(int)
 
 
+def _per_case(values, n):
+    """``values`` as a float array of shape ``(n,)`` (broadcast, read-only when it is a scalar).
+
+    The batch runners call this every sample with an array that already has
+    that shape; it is returned as it is (``numpy.broadcast_to`` costs more than
+    the arithmetic of a sample).
+    """
+    if type(values) is np.ndarray and values.shape == (n,) and values.dtype == np.float64:
+        return values
+    return np.broadcast_to(np.asarray(values, dtype=float), (n,))
+
+
 def pi_velocity_step(e, e_prev, u_prev, kp, ki, u_min=-np.inf, u_max=np.inf):
     """One sample of the velocity-form PI with saturation (arrays of cases).
 
@@ -355,7 +367,7 @@ class LoopController:
 
     def feedback(self, measurement):
         """The signal the PI acts on at this sample (call once per sample, before the PI)."""
-        theta = np.broadcast_to(np.asarray(measurement, dtype=float), (self.n_cases,))
+        theta = _per_case(measurement, self.n_cases)
         theta_prev = theta if self._theta_prev is None else self._theta_prev
         if self._use_predictor:
             length = self._c_window.shape[0]

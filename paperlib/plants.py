@@ -120,8 +120,9 @@ class ThetaPlant:
             (quantised) commands that acted, valid until the next step.
         """
         n = self.n_cases
-        self._inputs.push(np.concatenate((np.broadcast_to(u1, (n,)),
-                                          np.broadcast_to(u2, (n,)))))
+        both = np.empty(2 * n)
+        both[:n], both[n:] = u1, u2                # broadcast when a command is a scalar
+        self._inputs.push(both)
         acting = self._inputs.lag(self._lag)
         u1d, u2d = acting[:n], acting[n:]
         if self.quantise:
