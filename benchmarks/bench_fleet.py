@@ -1,10 +1,11 @@
-"""Time the robot fleet, the path-following sweep of notebook 10 and its animations.
+"""Time the robot fleet, the path-following sweep of notebook 10 and the two animations.
 
 Three figures: one control sample of ``n`` robots stepped one by one
 (``VirtualRobot.step_values``) against one sample of a ``RobotFleet`` of
 ``n`` (the same physics, batched with numpy), for n = 1, 10, 30, 90; the
 delay sweep of notebook 10 (3 feeds x 3 dead times x 10 seeds, 8 s); and the
-two GIF animations of notebook 10 (time and size). Wall-clock and CPU time
+two GIF animations (time and size): the heading step of notebook 08 and the path
+following of notebook 10. Wall-clock and CPU time
 are printed side by side: on a shared machine they differ.
 
 Run: ``.venv/bin/python benchmarks/bench_fleet.py``
