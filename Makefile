@@ -114,6 +114,7 @@ benchmarks: venv
 	$(BIN)/python benchmarks/bench_whatif.py
 	$(BIN)/python benchmarks/bench_robot.py
 	$(BIN)/python benchmarks/bench_fleet.py
+	$(BIN)/python benchmarks/bench_notebooks.py
 
 clean:
 	rm -rf figures build student .pytest_cache .ruff_cache .hypothesis
