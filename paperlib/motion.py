@@ -4,8 +4,11 @@
 simulated robot, without and with the predictor, and returns for every
 sample the three poses an animation draws: what the camera reports, where
 the robot really is, and the *ghost*, the pose the eq. (5) predictor
-expects ``h`` samples after the measurement from the commands already sent
-(for the compensated loop, exactly what its PI acts on).
+expects ``h`` samples after the measurement from the wheel commands the robot
+received. For the compensated loop its heading is close to what the PI acts
+on, not equal: the PI's predictor runs on its own unrounded command ``u``, the
+ghost on the integer commands sent (:func:`heading_gaps` measures the
+difference, and the other gaps an animation shows).
 
 The closed loops come from one call of the package's orientation-loop
 runner, in :func:`_orientation_loop` only.
@@ -20,7 +23,7 @@ from .observer import RecursivePredictor, predict_record
 from .robot import DEFAULT_PARAMS, VirtualRobot, quantise_command
 from .tuning import SIMC_INTEGRAL_FACTOR, tune_pi_simc
 
-__all__ = ["heading_step_gains", "heading_step_motion"]
+__all__ = ["heading_gaps", "heading_step_gains", "heading_step_motion"]
 
 
 def heading_step_gains(model=PAPER_MODEL, horizon=None, noise_std=None, seeds=range(1000, 1010),
@@ -81,7 +84,9 @@ def heading_step_motion(gains, seed=0, duration=4.0, params=DEFAULT_PARAMS, mode
         ``commands`` ``(K, 2)``, the ``setpoint`` [rad] and ``replay_exact``:
         True when replaying the recorded commands on the robot reproduced
         the loop's measurements bit for bit (the true poses come from that
-        replay; the loop records only the true heading).
+        replay; the loop records only the true heading), and ``fed`` ``(K,)``:
+        the heading the PI acted on [rad] (the measurement without
+        compensation, the loop's own prediction with it).
     """
     horizon = model.delay - 1 if horizon is None else int(horizon)
     out = {}
@@ -112,5 +117,58 @@ def heading_step_motion(gains, seed=0, duration=4.0, params=DEFAULT_PARAMS, mode
                            replay_exact=bool(np.array_equal(
                                measured, loop[["x", "y", "theta"]].to_numpy())
                                and np.array_equal(true[:, 2], loop["theta_true"].to_numpy())),
-                           kp=kp, ki=ki, horizon=horizon)
+                           kp=kp, ki=ki, horizon=horizon, fed=loop["theta_fed"].to_numpy())
     return out
+
+
+def _best_shift(signal, reference, max_shift):
+    """The shift ``s`` (samples) minimising the RMS of ``signal[k] - reference[k - s]``."""
+    n = len(reference)
+    rms = [np.sqrt(np.nanmean((signal[max_shift:n - max_shift]
+                               - reference[max_shift - s:n - max_shift - s]) ** 2))
+           for s in range(-max_shift, max_shift + 1)]
+    return int(np.argmin(rms)) - max_shift
+
+
+def heading_gaps(motion, rest_from=1.5, max_shift=12):
+    """How far the camera's and the ghost's headings are from the robot's, per loop.
+
+    Parameters
+    ----------
+    motion : dict
+        :func:`heading_step_motion` output.
+    rest_from : float
+        Time from which the robot is at rest at the set-point [s].
+    max_shift : int
+        Largest lag or lead searched [samples].
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per loop: ``camera_lag`` (the shift in samples that best
+        aligns the measured heading with the true one: positive, the camera
+        is late) and ``ghost_lead`` (the same for the ghost: negative, it is
+        ahead); the largest gaps ``camera_max``, ``ghost_max`` [deg] (noise
+        included); at rest, the standard deviations ``camera_rest_std``,
+        ``ghost_rest_std`` [deg]; and ``ghost_vs_fed_max`` [deg], the largest
+        gap between the ghost and the heading the PI acted on (for the loop
+        with the predictor; NaN without).
+    """
+    import pandas as pd
+
+    rows = {}
+    for scheme, m in motion.items():
+        true, measured, ghost = m["true"][:, 2], m["measured"][:, 2], m["ghost"][:, 2]
+        rest = m["t"] >= rest_from
+        fed_gap = (np.degrees(np.nanmax(np.abs(ghost - m["fed"]))) if scheme != "none"
+                   else np.nan)
+        rows[scheme] = {
+            "camera_lag": _best_shift(measured, true, max_shift),
+            "ghost_lead": _best_shift(ghost, true, max_shift),
+            "camera_max": np.degrees(np.max(np.abs(measured - true))),
+            "ghost_max": np.degrees(np.nanmax(np.abs(ghost - true))),
+            "camera_rest_std": np.degrees(np.nanstd((measured - true)[rest])),
+            "ghost_rest_std": np.degrees(np.nanstd((ghost - true)[rest])),
+            "ghost_vs_fed_max": fed_gap,
+        }
+    return pd.DataFrame.from_dict(rows, orient="index")
