@@ -12,6 +12,7 @@ STAMP  := $(VENV)/.installed
 # nbval and in make reproduce / make notebooks; NB_JOBS=1 runs them one after the other.
 NB_JOBS ?= 2
 NBVAL  := --nbval --nbval-current-env --nbval-sanitize-with tests/nbval_sanitize.cfg \
+          -p tests.nbval_order \
           --nbval-cell-timeout=120 --nbval-kernel-startup-timeout=120 \
           $(if $(filter 1,$(NB_JOBS)),,-n $(NB_JOBS) --dist loadfile)
 # The rendered book has its own environment (book/requirements.txt), apart from the pins above.

@@ -1,8 +1,10 @@
-"""pytest settings for the notebooks run under nbval (``make test``).
+"""A pytest plugin for the notebooks run under nbval (``make test``: ``-p tests.nbval_order``).
 
 The later notebooks are the longer ones; with two notebooks at a time
 (``-n 2 --dist loadfile``) they are handed out first, so the run does not end
-on one long notebook while the other worker is idle.
+on one long notebook while the other worker is idle. (A plugin, not a
+``conftest.py`` at the top: that one would be a second module named
+``conftest`` beside ``tests/conftest.py``, which the unit tests import.)
 """
 
 
