@@ -156,10 +156,19 @@ def heading_gaps(motion, rest_from=1.5, max_shift=12):
     """
     import pandas as pd
 
+    if isinstance(max_shift, bool) or int(max_shift) != max_shift or max_shift < 1:
+        raise ValueError(f"max_shift must be a whole number of samples >= 1, got {max_shift!r}.")
+    max_shift = int(max_shift)
     rows = {}
     for scheme, m in motion.items():
         true, measured, ghost = m["true"][:, 2], m["measured"][:, 2], m["ghost"][:, 2]
+        if len(true) <= 2 * max_shift + 1:
+            raise ValueError(f"the {scheme!r} run has {len(true)} samples, too few to search "
+                             f"shifts of +-{max_shift}; use a smaller max_shift or a longer run.")
         rest = m["t"] >= rest_from
+        if not rest.any():
+            raise ValueError(f"rest_from = {rest_from!r} s is after the end of the {scheme!r} run "
+                             f"({m['t'][-1]:.2f} s); give an earlier time.")
         fed_gap = (np.degrees(np.nanmax(np.abs(ghost - m["fed"]))) if scheme != "none"
                    else np.nan)
         rows[scheme] = {

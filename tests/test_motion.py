@@ -1,6 +1,7 @@
 """The heading step in motion (paperlib.motion): the gaps an animation shows."""
 
 import numpy as np
+import pytest
 
 from paperlib import motion
 
@@ -31,3 +32,13 @@ def test_rest_spread_is_the_noise_at_rest():
     # at rest the true heading is flat, so the camera's spread is its noise (0.02 rad)
     assert abs(gaps.loc["none", "camera_rest_std"] - np.degrees(0.02)) < 0.2
     assert gaps.loc["none", "ghost_rest_std"] < 0.05
+
+
+def test_gaps_refuse_a_shift_or_rest_time_the_run_cannot_hold():
+    runs = _shifted_runs(n=40)
+    with pytest.raises(ValueError, match="too few to search"):
+        motion.heading_gaps(runs, max_shift=20)
+    with pytest.raises(ValueError, match="max_shift must be"):
+        motion.heading_gaps(runs, max_shift=0)
+    with pytest.raises(ValueError, match="after the end"):
+        motion.heading_gaps(runs, rest_from=5.0)
