@@ -107,7 +107,7 @@ student:
 ## Regenerate data/ bit for bit from the simulated robot
 data: venv
 	$(BIN)/python -m paperlib.datasets
-	$(BIN)/python -m paperlib.experiments
+	$(BIN)/python -m paperlib.studies
 
 benchmarks: venv
 	$(BIN)/python -m pip install --quiet --no-deps -r benchmarks/requirements.txt

@@ -18,11 +18,11 @@ from pathlib import Path
 import matplotlib
 import numpy as np
 
-from paperlib import motion
-from paperlib import path_following as pf
 from paperlib.figures import animate_heading_step, animate_path
-from paperlib.fleet import RobotFleet
+from paperlib.position import motion
+from paperlib.position import runs as pf
 from paperlib.robot import DEFAULT_PARAMS, VirtualRobot
+from paperlib.robot.fleet import RobotFleet
 
 matplotlib.use("Agg")
 SAMPLES = 60

@@ -2,12 +2,12 @@
 
 The robot is a physical simulation stepped at 1 ms (27 steps per control
 sample), written in plain Python because its dead times, sticking friction
-and wall impacts have no vectorised form; ``paperlib.fleet.RobotFleet`` is
+and wall impacts have no vectorised form; ``paperlib.robot.fleet.RobotFleet`` is
 the same physics for many robots at once with numpy. Figures: a 60 s PRBS
 record through ``VirtualRobot.run`` (2,222 samples), and the 15 s heading
-step of notebook 08 through ``loops.closed_loop`` on one robot (556
+step of notebook 08 through ``runners.closed_loop`` on one robot (556
 samples), each the best of 3; then the gain sweep of notebook 08 (285 closed
-loops), which ``experiments.robot_gain_sweep`` runs as one fleet batch
+loops), which ``studies.robot_gain_sweep`` runs as one fleet batch
 (``fleet_loops.fleet_closed_loop``), beside the same 285 loops one at a time
 through ``closed_loop`` (estimated from the single-loop figure, or timed with
 ``--per-run``). The closed loop steps the robot through ``step_values``; the
@@ -23,11 +23,12 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from paperlib import experiments, loops
+from paperlib import studies
 from paperlib.model import PAPER_MODEL
+from paperlib.orientation import runners
+from paperlib.orientation.tuning import integrating_gain, simc_integral_gain
 from paperlib.robot import VirtualRobot
 from paperlib.signals import prbs
-from paperlib.tuning import integrating_gain, simc_integral_gain
 
 REPEATS = 3
 
@@ -55,15 +56,15 @@ def main(per_run=False):
           f"({t_run / n * 1e6:.0f} us per sample)")
 
     kw = dict(kp=0.025, ki=2e-5, scheme="predictor", horizon=5, seed=0)
-    t_fast = best_of(lambda: loops.closed_loop(VirtualRobot(seed=0), **kw))
-    t_slow = best_of(lambda: loops.closed_loop(series_only(VirtualRobot(seed=0)), **kw))
+    t_fast = best_of(lambda: runners.closed_loop(VirtualRobot(seed=0), **kw))
+    t_slow = best_of(lambda: runners.closed_loop(series_only(VirtualRobot(seed=0)), **kw))
     print(f"closed_loop on the robot, 15 s, step_values: {t_fast:.3f} s")
     print(f"closed_loop on the robot, 15 s, Series step: {t_slow:.3f} s ({t_slow / t_fast:.1f}x)")
 
     grid = dict(kp_grid=np.geomspace(0.008, 0.064, 19), seeds=range(5), horizons=(5, 7),
                 factors=(64.0,))
     start = time.perf_counter()
-    table, _ = experiments.robot_gain_sweep(**grid)
+    table, _ = studies.robot_gain_sweep(**grid)
     t_sweep = time.perf_counter() - start
     runs = len(table) * len(grid["seeds"])
     print(f"robot_gain_sweep of notebook 08, {runs} loops, one fleet batch: {t_sweep:.2f} s "
@@ -87,7 +88,7 @@ def per_run_sweep(table, seeds):
         ki = simc_integral_gain(row.kp, gain, row.factor)
         horizon = None if row.scheme == "none" else int(row.horizon)
         for seed in seeds:
-            loops.closed_loop(VirtualRobot(seed=seed), row.kp, ki, row.scheme, horizon=horizon,
+            runners.closed_loop(VirtualRobot(seed=seed), row.kp, ki, row.scheme, horizon=horizon,
                               seed=seed)
 
 

@@ -1,7 +1,7 @@
 """Time the batched closed-loop simulator against python-control in a Python loop.
 
 10,000 random cases with the model-based predictor, 15 s each (556 samples),
-through :func:`paperlib.loops.simulate_cases` (best of 3); and a subset of
+through :func:`paperlib.orientation.runners.simulate_cases` (best of 3); and a subset of
 plain-PI cases through python-control: the closed loop built with
 ``control.feedback`` of the PI and the delayed theta channel, run with
 ``control.forced_response``, one case at a time, scaled to 10,000.
@@ -14,9 +14,10 @@ import time
 import control
 import numpy as np
 
-from paperlib import cases as case_tables
-from paperlib import loops, paper
+from paperlib import paper
 from paperlib.model import PAPER_MODEL
+from paperlib.orientation import cases as case_tables
+from paperlib.orientation import runners
 
 N_CASES = 10_000
 N_SUBSET = 50
@@ -45,7 +46,7 @@ def main():
     times = []
     for _ in range(REPEATS):
         start = time.perf_counter()
-        result = loops.simulate_cases(PAPER_MODEL, cases, duration=duration).metrics
+        result = runners.simulate_cases(PAPER_MODEL, cases, duration=duration).metrics
         times.append(time.perf_counter() - start)
     batch = min(times)
 
@@ -57,7 +58,7 @@ def main():
     per_case_pc = (time.perf_counter() - start) / N_SUBSET
 
     # sanity: the same plain loops through the batch agree with python-control (unsaturated)
-    _, traj = loops.simulate_cases(PAPER_MODEL, subset.assign(kp=subset.kp * 1e-3,
+    _, traj = runners.simulate_cases(PAPER_MODEL, subset.assign(kp=subset.kp * 1e-3,
                                                                 ki=subset.ki * 1e-3),
                                     duration=duration, record=True)
     check = python_control_loop(subset.assign(kp=subset.kp * 1e-3, ki=subset.ki * 1e-3),
@@ -67,7 +68,7 @@ def main():
     per_case_batch = batch / N_CASES
     print(f"cases: {N_CASES} x {duration:g} s ({n_steps} samples), scheme=predictor, "
           f"with noise and model errors; stable {result['stable'].mean():.0%}")
-    print(f"paperlib.loops.simulate_cases: {batch:.3f} s total (best of {REPEATS}), "
+    print(f"paperlib.orientation.runners.simulate_cases: {batch:.3f} s total (best of {REPEATS}), "
           f"{per_case_batch * 1e6:.1f} us per case")
     print(f"python-control feedback + forced_response loop ({N_SUBSET} plain-PI cases): "
           f"{per_case_pc * 1e3:.2f} ms per case, {per_case_pc * N_CASES:.1f} s scaled to "

@@ -1,37 +1,35 @@
 """paperlib: reproduce Pereira, Campos and Aguirre, *Improved control of visually
 observed robotic agents based on autoregressive model prediction*.
 
-Modules: ``paper`` (the paper's numbers), ``model`` (eq. 4 and eq. 5),
-``robot`` (the simulated robot), ``signals`` (PRBS, steps, counter-based noise),
-``identify`` (delay, sampling time, LS/ELS/IV/PEM, validation, model selection),
-``rootlocus`` (critical gains, the root loci of Figs. 6-7),
-``controller`` (PI, predictor, Smith predictor), ``cases`` (tables of closed
-loops), ``loops`` (closed loops on a model or the robot, batches of cases),
-``plants`` (the theta plant of many cases, the one-case model plant),
-``metrics``, ``stability`` (loop poles, critical gains), ``tuning``,
-``experiments`` (studies on the simulated robot, by paper section),
-``whatif`` (sweeps beyond the paper), ``datasets``, ``figures`` and ``summary``.
-Beyond the paper: ``fleet`` (several robots stepped together), ``fleet_loops`` (many
-closed loops on the simulated robot at once, one robot each), ``observer`` (online
-predictors: section 5's and an observer), ``position`` (a nonlinear position law),
-``path_following`` (its runs and metrics) and ``motion`` (the poses the animations draw).
+The folders follow the paper's story:
+
+- ``paper`` (the paper's numbers), ``model`` (eq. 4 and eq. 5), ``signals`` (PRBS,
+  steps, counter-based noise): the few modules at the top;
+- ``robot`` (section 2: the simulated robot and its fleet twin);
+- ``identify`` (section 3: delay, sampling time, LS/ELS/IV/PEM, validation,
+  structure selection);
+- ``prediction`` (section 5: the recursive d-step predictor, the Kalman filter);
+- ``orientation`` (sections 4-6: the PI loop with and without compensation, its
+  plants, cases, runners, metrics, stability, root loci and tuning);
+- ``position`` (beyond the paper: the go-to-goal law, its runs, the animations' motion);
+- ``studies`` (experiments on the simulated robot and sweeps of the linear model, by
+  paper section);
+- ``figures`` (one function per figure) and ``datasets`` (the schema, the shipped
+  records, paths and the paper-vs-ours summary).
 """
 
-import numpy as np
-
-from . import paper
-from .model import PAPER_MODEL, RobotModel
-
 __version__ = "0.1.0"
+
+import numpy as np  # noqa: E402
+
+from . import paper  # noqa: E402
+from .model import PAPER_MODEL, RobotModel  # noqa: E402
+
 __all__ = ["PAPER_MODEL", "RobotModel", "paper", "setup", "versions"]
 
 #: Submodules reachable as attributes after ``import paperlib as pl`` (imported on first use).
-SUBMODULES = ("cases", "checks", "controller", "datasets", "experiments",
-              "figures", "identify", "loops", "metrics", "model", "paths", "robot",
-              "robot_params", "rootlocus",
-              "signals", "stability", "summary", "tuning", "whatif",
-              "fleet", "fleet_loops", "motion", "observer", "path_following", "plants",
-              "position")
+SUBMODULES = ("datasets", "figures", "identify", "model", "orientation", "paper",
+              "position", "prediction", "robot", "signals", "studies")
 
 
 def __getattr__(name):

@@ -18,7 +18,7 @@ import numpy as np
 import pandas as pd
 
 from . import paper
-from .checks import COLUMNS, check_delay, sampling_time, validate_data
+from .datasets.schema import COLUMNS, check_delay, sampling_time, validate_data
 
 __all__ = ["COEFFICIENT_NAMES", "OUTPUTS", "PAPER_MODEL", "RobotModel"]
 
@@ -331,7 +331,7 @@ class RobotModel:
 
         The same coefficients without python-control, for computations that
         need only the polynomials (e.g.
-        :func:`paperlib.stability.loop_critical_gain`).
+        :func:`paperlib.orientation.stability.loop_critical_gain`).
 
         Returns
         -------

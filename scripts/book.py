@@ -77,7 +77,7 @@ def stored_summary(path):
     """The HTML of the paper-vs-ours table a notebook stores, or None if it stores none."""
     cells = json.loads(path.read_text())["cells"]
     for cell in cells:
-        if cell["cell_type"] == "code" and "summary.Summary(" in _source(cell):
+        if cell["cell_type"] == "code" and "Summary(" in _source(cell):
             for out in cell.get("outputs", []):
                 html = out.get("data", {}).get("text/html")
                 if html:

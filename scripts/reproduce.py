@@ -74,8 +74,8 @@ def main(argv=None):
     args = parser.parse_args(argv)
 
     sys.path.insert(0, str(ROOT))
-    from paperlib import summary
-    from paperlib.paths import figures_dir
+    from paperlib.datasets import summary
+    from paperlib.datasets.paths import figures_dir
 
     paths = sorted(NOTEBOOKS.glob(f"{args.only}*.ipynb"))
     if not paths:

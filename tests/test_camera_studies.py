@@ -1,4 +1,4 @@
-"""The estimator studies of paperlib.experiments (camera_noise, robot_effects, sampling_time,
+"""The estimator studies of paperlib.studies (camera_noise, robot_effects, sampling_time,
 stored_studies) and the model-comparison tables of paperlib.identify: validation scores,
 whiteness tables, the Monte Carlo summaries, the input-lag study and the stored tables."""
 
@@ -9,7 +9,8 @@ import pandas as pd
 import pytest
 from conftest import prbs_inputs
 
-from paperlib import experiments, paths
+from paperlib import identify, studies
+from paperlib.datasets import paths
 from paperlib.identify import fit_ls, fit_pem, ljung_box
 from paperlib.model import OUTPUTS, PAPER_MODEL
 from paperlib.robot import DEFAULT_PARAMS
@@ -38,7 +39,7 @@ def _arx_data(n=1500, seed=0, sigma=0.0):
 
 def test_a_model_scores_100_percent_on_its_own_noiseless_output():
     data = _arx_data()
-    scores = experiments.validation_scores({"paper": PAPER_MODEL}, data, horizon=10)
+    scores = identify.validation_scores({"paper": PAPER_MODEL}, data, horizon=10)
     assert list(scores.columns.get_level_values("score").unique()) == ["one_step", "10_step",
                                                                       "free_run"]
     np.testing.assert_allclose(scores.to_numpy(), 100.0, atol=1e-6)
@@ -48,7 +49,7 @@ def test_a_wrong_model_scores_worse_in_free_run_than_one_step():
     data = _arx_data()
     wrong = PAPER_MODEL.with_changes(
         coefficients=PAPER_MODEL.coefficients.mul([1.0, 1.0, 0.8, 0.8], axis=0))
-    scores = experiments.validation_scores({"wrong": wrong}, data).loc["wrong"]
+    scores = identify.validation_scores({"wrong": wrong}, data).loc["wrong"]
     assert (scores["free_run"] < scores["one_step"]).all()
 
 
@@ -56,7 +57,7 @@ def test_whiteness_table_accepts_white_residuals_and_counts_the_noise_parameters
     data = _arx_data(sigma=0.5, seed=1)
     val = _arx_data(sigma=0.5, seed=2)
     models = {"LS": fit_ls(data), "PEM": fit_pem(data)}
-    table = experiments.whiteness_table(models, val, lags=20)
+    table = identify.whiteness_table(models, val, lags=20)
     assert set(table.index) == {("estimation", "LS"), ("estimation", "PEM"),
                                 ("validation raw", "LS"), ("validation raw", "PEM"),
                                 ("validation 1/C", "PEM")}
@@ -76,7 +77,7 @@ def test_monte_carlo_summaries_are_the_mean_and_spread_over_seeds():
                                         "stderr", "reference"])
     table["error"] = table["value"] - table["reference"]
     derived = pd.DataFrame({"seed": [0, 1], "method": ["ls", "ls"], "critical_gain": [0.1, 0.2]})
-    mc = experiments.MonteCarlo(table, derived, None, {"critical_gain": 0.15})
+    mc = studies.MonteCarlo(table, derived, None, {"critical_gain": 0.15})
     summary = mc.summary().iloc[0]
     assert summary["bias"] == pytest.approx(0.2)
     assert summary["spread"] == pytest.approx(np.std([0.1, 0.3], ddof=1))
@@ -88,30 +89,30 @@ def test_monte_carlo_summaries_are_the_mean_and_spread_over_seeds():
 
 
 def test_monte_carlo_records_the_standard_error_each_fit_quotes():
-    mc = experiments.estimator_monte_carlo(seeds=[3], methods=("ls",), n=400)
-    record = experiments.noise_free_record(n=400)
-    fit = fit_ls(experiments.camera_view(record, 3))
+    mc = studies.estimator_monte_carlo(seeds=[3], methods=("ls",), n=400)
+    record = studies.noise_free_record(n=400)
+    fit = fit_ls(studies.camera_view(record, 3))
     got = mc.coefficients.set_index(["line", "coefficient"])["stderr"]
     np.testing.assert_allclose(got.to_numpy(), fit.stderr.unstack().loc[got.index].to_numpy())
 
 
 def test_derived_numbers_of_eq5_give_the_papers_stability_limit():
-    critical = experiments.derived_numbers(PAPER_MODEL)["critical_gain"]
+    critical = studies.derived_numbers(PAPER_MODEL)["critical_gain"]
     assert critical == pytest.approx(0.0728, abs=1e-4)
 
 
 def test_amplitude_study_names_the_noise_free_fits_by_criterion():
-    table = experiments.amplitude_study(amplitudes=(10.0,), seeds=[0], methods=("ls",), n=400,
+    table = studies.amplitude_study(amplitudes=(10.0,), seeds=[0], methods=("ls",), n=400,
                                     noise_free_methods=("ls", "pem"))
     assert set(table["method"]) == {"noise-free", "noise-free-pem", "ls"}
-    record = experiments.noise_free_record(n=400, walls=False)
+    record = studies.noise_free_record(n=400, walls=False)
     row = table.query("method == 'noise-free'").iloc[0]
-    assert row["speed_gain"] == pytest.approx(experiments.speed_gain(fit_ls(record).coefficients))
+    assert row["speed_gain"] == pytest.approx(studies.speed_gain(fit_ls(record).coefficients))
 
 
 def test_the_camera_clock_smears_the_heading_delay():
-    variants = {"robot": {}, "synced, no servo lag": experiments.LAG_VARIANTS["both"]}
-    table = experiments.input_lag_study(variants, n=400)
+    variants = {"robot": {}, "synced, no servo lag": studies.LAG_VARIANTS["both"]}
+    table = studies.input_lag_study(variants, n=400)
     assert ((table["late_share"] >= 0) & (table["late_share"] <= 1)).all()
     assert table.loc["robot", "late_share"] > 0.2
     assert table.loc["synced, no servo lag", "late_share"] < 0.1
@@ -120,77 +121,77 @@ def test_the_camera_clock_smears_the_heading_delay():
 
 def test_bad_arguments_are_refused():
     with pytest.raises(ValueError, match="variants is empty"):
-        experiments.input_lag_study({})
+        studies.input_lag_study({})
     with pytest.raises(ValueError, match="unknown study"):
-        experiments.run_study("nope")
+        studies.run_study("nope")
     with pytest.raises(ValueError, match="models is empty"):
-        experiments.validation_scores({}, _arx_data(n=200))
+        identify.validation_scores({}, _arx_data(n=200))
     with pytest.raises(ValueError, match="models is empty"):
-        experiments.whiteness_table({}, _arx_data(n=200))
+        identify.whiteness_table({}, _arx_data(n=200))
     with pytest.raises(ValueError, match="methods must be names"):
-        experiments.amplitude_study(noise_free_methods=("bogus",))
+        studies.amplitude_study(noise_free_methods=("bogus",))
     with pytest.raises(ValueError, match="no_such_parameter"):
-        experiments.input_lag_study({"x": {"no_such_parameter": 1.0}}, n=100, params=DEFAULT_PARAMS)
+        studies.input_lag_study({"x": {"no_such_parameter": 1.0}}, n=100, params=DEFAULT_PARAMS)
 
 
 def test_stored_tables_are_checked_against_their_checksums(tmp_path):
     folder = tmp_path / "studies"
     shutil.copytree(paths.DATA / "studies", folder)
-    tables = experiments.load_studies(folder)
+    tables = studies.load_studies(folder)
     assert set(tables) == {"monte_carlo_coefficients", "monte_carlo_derived", "amplitude",
                            "walls", "open_closed_loop", "input_lag", "sampling_time"}
     path = folder / "amplitude.csv"
     path.write_bytes(path.read_bytes().replace(b"0.", b"1.", 1))
     with pytest.raises(ValueError, match="sha256"):
-        experiments.load_studies(folder)
+        studies.load_studies(folder)
     (folder / "studies.json").unlink()
-    with pytest.raises(FileNotFoundError, match="python -m paperlib.experiments"):
-        experiments.load_studies(folder)
+    with pytest.raises(FileNotFoundError, match="python -m paperlib.studies"):
+        studies.load_studies(folder)
 
 
 def test_stored_tables_are_what_the_code_gives():
-    assert experiments.check_studies() == []
+    assert studies.check_studies() == []
 
 
 def test_stored_studies_hold_enough_seeds():
-    tables = experiments.load_studies()
+    tables = studies.load_studies()
     assert tables["monte_carlo_coefficients"]["seed"].nunique() >= 30
     for name in ("amplitude", "walls", "open_closed_loop"):
         assert tables[name].query("seed >= 0")["seed"].nunique() >= 10
 
 
 def test_the_amplitude_study_can_fit_the_noise_free_record_by_els():
-    table = experiments.amplitude_study(amplitudes=(10.0,), seeds=[0], methods=("els",), n=400,
+    table = studies.amplitude_study(amplitudes=(10.0,), seeds=[0], methods=("els",), n=400,
                                         noise_free_methods=("ls", "els"))
-    record = experiments.noise_free_record(n=400, walls=False)
+    record = studies.noise_free_record(n=400, walls=False)
     row = table.query("method == 'noise-free-els'").iloc[0]
     assert row["seed"] == -1
-    assert row["speed_gain"] == pytest.approx(experiments.speed_gain(
-        experiments.STUDY_ESTIMATORS["els"](record).coefficients))
+    assert row["speed_gain"] == pytest.approx(studies.speed_gain(
+        studies.STUDY_ESTIMATORS["els"](record).coefficients))
 
 
 def test_stored_or_run_reads_the_stored_table_only_for_its_stored_arguments():
-    stored = experiments.stored_or_run("sampling_time")
+    stored = studies.stored_or_run("sampling_time")
     assert stored.attrs["stored"] and set(stored["seed"]) == set(range(1, 12))
-    fresh = experiments.stored_or_run("sampling_time", seeds=[1])
+    fresh = studies.stored_or_run("sampling_time", seeds=[1])
     assert not fresh.attrs["stored"]
     np.testing.assert_allclose(fresh["tau_m_ms"], stored.query("seed == 1")["tau_m_ms"])
     with pytest.raises(ValueError, match="one-table study"):
-        experiments.stored_or_run("monte_carlo")
+        studies.stored_or_run("monte_carlo")
 
 
 def test_sampling_time_records_repeat_the_study_per_seed():
-    table = experiments.sampling_time_records(seeds=[2], duration=6.0)
-    record = experiments.fast_sampled_record(seed=2, duration=6.0)
-    _, one = experiments.sampling_time_study(record)
+    table = studies.sampling_time_records(seeds=[2], duration=6.0)
+    record = studies.fast_sampled_record(seed=2, duration=6.0)
+    _, one = studies.sampling_time_study(record)
     assert list(table["signal"]) == ["speed", "yaw_rate"]
     np.testing.assert_allclose(table["tau_m_ms"], one.loc[["speed", "yaw_rate"], "tau_m_ms"])
 
 
 def test_considerations_summary_reduces_the_stored_tables():
-    stored = experiments.load_studies()
+    stored = studies.load_studies()
     loop, amp, walls = stored["open_closed_loop"], stored["amplitude"], stored["walls"]
-    summary = experiments.considerations_summary(loop, amp, walls)
+    summary = studies.considerations_summary(loop, amp, walls)
     closed = loop.query("method == 'ls' and record == 'closed' and seed == 0")["gain_error"]
     assert summary["loop"].loc[("ls", 0), "closed"] == pytest.approx(float(closed.iloc[0]))
     els3 = amp.query("method == 'els' and amplitude == 3.0")["speed_gain"]

@@ -1,10 +1,10 @@
-"""Tests of paperlib.checks: the data schema and its errors."""
+"""Tests of paperlib.datasets.schema: the data schema and its errors."""
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from paperlib.checks import COLUMNS, DataError, check_delay, sampling_time, validate_data
+from paperlib.datasets.schema import COLUMNS, DataError, check_delay, sampling_time, validate_data
 
 
 def make(n=20, dt=0.027):

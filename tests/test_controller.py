@@ -7,8 +7,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from paperlib import controller, loops, metrics, paper, signals, stability
+from paperlib import paper, signals
 from paperlib.model import PAPER_MODEL
+from paperlib.orientation import controller, metrics, plants, runners, stability
 
 
 def test_pi_velocity_form_hand_computed():
@@ -46,13 +47,13 @@ def test_command_limits_in_u():
 
 
 def test_commands_stay_within_limits_and_no_windup():
-    plant = loops.ModelPlant(PAPER_MODEL)
-    df = loops.closed_loop(plant, 0.02, 0.002, setpoint=20.0, duration=30.0)
+    plant = plants.ModelPlant(PAPER_MODEL)
+    df = runners.closed_loop(plant, 0.02, 0.002, setpoint=20.0, duration=30.0)
     assert df["u1"].between(paper.COMMAND_MIN - 1e-9, paper.COMMAND_MAX + 1e-9).all()
     assert df["u2"].between(paper.COMMAND_MIN - 1e-9, paper.COMMAND_MAX + 1e-9).all()
     # narrow limits (+-4 commands): the PI saturates for seconds on a 10 rad step
     limits = (-4, 4)
-    df = loops.closed_loop(plant, 0.02, 0.002, setpoint=10.0, duration=30.0,
+    df = runners.closed_loop(plant, 0.02, 0.002, setpoint=10.0, duration=30.0,
                          command_limits=limits)
     lo, hi = controller.command_limits_u(PAPER_MODEL.theta_input_weights(), *limits)
     assert (df["u"] == hi).sum() > 100                   # long saturation happened
@@ -73,13 +74,13 @@ def test_commands_stay_within_limits_and_no_windup():
 
 
 def test_predictor_on_perfect_model_is_the_true_future():
-    plant = loops.ModelPlant(PAPER_MODEL)
+    plant = plants.ModelPlant(PAPER_MODEL)
     d = PAPER_MODEL.delay
-    df = loops.closed_loop(plant, 0.1, 0.002, "predictor")      # horizon d - 1
+    df = runners.closed_loop(plant, 0.1, 0.002, "predictor")      # horizon d - 1
     fed, theta = df["theta_fed"].to_numpy(), df["theta"].to_numpy()
     np.testing.assert_allclose(fed[:-(d - 1)], theta[d - 1:], atol=1e-12)
     # a shorter horizon predicts fewer samples ahead
-    df3 = loops.closed_loop(plant, 0.05, 0.001, "predictor", horizon=3)
+    df3 = runners.closed_loop(plant, 0.05, 0.001, "predictor", horizon=3)
     np.testing.assert_allclose(df3["theta_fed"].to_numpy()[:-3], df3["theta"].to_numpy()[3:],
                                atol=1e-12)
 
@@ -104,32 +105,33 @@ def test_closed_form_equals_recursion_of_robotmodel_predict():
 def test_smith_on_perfect_model_is_undelayed_loop_delayed():
     d = PAPER_MODEL.delay
     kp, ki = 0.2, 0.01
-    smith = loops.closed_loop(loops.ModelPlant(PAPER_MODEL), kp, ki, "smith", command_limits=None)
+    smith = runners.closed_loop(plants.ModelPlant(PAPER_MODEL), kp, ki, "smith",
+                                command_limits=None)
     fast = PAPER_MODEL.with_changes(delay=1)
-    undelayed = loops.closed_loop(loops.ModelPlant(fast), kp, ki, "none", command_limits=None)
+    undelayed = runners.closed_loop(plants.ModelPlant(fast), kp, ki, "none", command_limits=None)
     shift = d - 1
     np.testing.assert_allclose(smith["theta"].to_numpy()[shift:],
                                undelayed["theta"].to_numpy()[:-shift], atol=1e-12)
     # and on a perfect model, without disturbance, it matches the recursive predictor
-    pred = loops.closed_loop(loops.ModelPlant(PAPER_MODEL), kp, ki, "predictor",
+    pred = runners.closed_loop(plants.ModelPlant(PAPER_MODEL), kp, ki, "predictor",
                             command_limits=None)
     np.testing.assert_allclose(pred["theta"], smith["theta"], atol=1e-12)
 
 
 def test_predictor_settles_faster_than_plain_loop_same_gains():
-    plant = loops.ModelPlant(PAPER_MODEL)
+    plant = plants.ModelPlant(PAPER_MODEL)
     # gains at 3/4 of the plain loop's critical gain (0.041)
-    plain = metrics.step_metrics(loops.closed_loop(plant, 0.03, 0.0005, "none"))
-    pred = metrics.step_metrics(loops.closed_loop(plant, 0.03, 0.0005, "predictor"))
+    plain = metrics.step_metrics(runners.closed_loop(plant, 0.03, 0.0005, "none"))
+    pred = metrics.step_metrics(runners.closed_loop(plant, 0.03, 0.0005, "predictor"))
     assert pred["settling_time"] < 0.5 * plain["settling_time"]
     assert pred["overshoot"] < plain["overshoot"]
 
 
 def test_disturbance_predictor_recovers_faster_than_smith():
-    plant = loops.ModelPlant(PAPER_MODEL)
+    plant = plants.ModelPlant(PAPER_MODEL)
     out = {}
     for scheme in ("predictor", "smith"):
-        df = loops.closed_loop(plant, 0.1, 0.004, scheme, disturbance=0.02, disturbance_time=5.0,
+        df = runners.closed_loop(plant, 0.1, 0.004, scheme, disturbance=0.02, disturbance_time=5.0,
                              duration=15.0)
         out[scheme] = metrics.disturbance_metrics(df["t"], df["theta"], 1.0, 5.0).iloc[0]
     assert out["predictor"]["peak_deviation"] < out["smith"]["peak_deviation"]
@@ -169,7 +171,7 @@ def test_model_plant_matches_model_simulate_open_loop():
     rng = np.random.default_rng(3)
     u1, u2 = rng.normal(0, 5, 120), rng.normal(0, 5, 120)
     ref = PAPER_MODEL.simulate(u1, u2)
-    plant = loops.ModelPlant(PAPER_MODEL)
+    plant = plants.ModelPlant(PAPER_MODEL)
     rows = [plant.reset().to_numpy()] + [plant.step(a, b).to_numpy()
                                          for a, b in zip(u1[:-1], u2[:-1], strict=True)]
     np.testing.assert_allclose(np.array(rows), ref[["x", "y", "theta"]].to_numpy(), atol=1e-9)
@@ -187,41 +189,41 @@ def test_noise_is_deterministic_and_white():
 
 
 def test_quantised_plant_rounds_commands():
-    plant = loops.ModelPlant(PAPER_MODEL, quantise=True)
-    df = loops.closed_loop(plant, 0.02, 0.0005, duration=3.0)
+    plant = plants.ModelPlant(PAPER_MODEL, quantise=True)
+    df = runners.closed_loop(plant, 0.02, 0.0005, duration=3.0)
     # the theta line responds to integer commands only: recompute with rounded commands
     ref = PAPER_MODEL.simulate(np.rint(df["u1"]), np.rint(df["u2"]))
     np.testing.assert_allclose(df["theta"], ref["theta"], atol=1e-9)
 
 
 def test_runner_output_and_bad_input():
-    df = loops.closed_loop(loops.ModelPlant(PAPER_MODEL), 0.02, 0.0005)
+    df = runners.closed_loop(plants.ModelPlant(PAPER_MODEL), 0.02, 0.0005)
     assert len(df) == 556
     assert list(df.columns) == ["t", "setpoint", "theta", "theta_fed", "u", "u1", "u2",
                                 "disturbance", "x", "y", "theta_true"]
     np.testing.assert_allclose(df["u1"], df["u"] * PAPER_MODEL.theta_input_weights()[0])
     with pytest.raises(ValueError, match="scheme"):
-        loops.closed_loop(loops.ModelPlant(PAPER_MODEL), 0.02, 0.0, "kalman")
+        runners.closed_loop(plants.ModelPlant(PAPER_MODEL), 0.02, 0.0, "kalman")
     with pytest.raises(ValueError, match="horizon"):
-        loops.closed_loop(loops.ModelPlant(PAPER_MODEL), 0.02, 0.0, "smith", horizon=8)
+        runners.closed_loop(plants.ModelPlant(PAPER_MODEL), 0.02, 0.0, "smith", horizon=8)
     with pytest.raises(ValueError, match="horizon"):
-        loops.closed_loop(loops.ModelPlant(PAPER_MODEL), 0.02, 0.0, "predictor", horizon=9)
+        runners.closed_loop(plants.ModelPlant(PAPER_MODEL), 0.02, 0.0, "predictor", horizon=9)
     with pytest.raises(ValueError, match="reset"):
-        loops.closed_loop(object(), 0.02, 0.0)
+        runners.closed_loop(object(), 0.02, 0.0)
     with pytest.raises(ValueError, match="duration"):
-        loops.closed_loop(loops.ModelPlant(PAPER_MODEL), 0.02, 0.0, duration=-1)
+        runners.closed_loop(plants.ModelPlant(PAPER_MODEL), 0.02, 0.0, duration=-1)
     with pytest.raises(ValueError, match="delay"):
-        loops.ModelPlant(PAPER_MODEL, delay=0)
+        plants.ModelPlant(PAPER_MODEL, delay=0)
 
 
 def test_characteristic_polynomial_matches_simulation_growth():
-    from paperlib.rootlocus import schur_stable
+    from paperlib.orientation.rootlocus import schur_stable
     a1, a2, g, d = controller.channel_terms(PAPER_MODEL)
     for scheme, kp in (("none", 0.03), ("none", 0.06), ("predictor", 1.0), ("predictor", 2.0),
                        ("smith", 1.0), ("smith", 2.0)):
         c = controller.make_controller(PAPER_MODEL, kp, 0.001, scheme, command_limits=None)
         stable = schur_stable(stability.characteristic_polynomial(c, a1, a2, g, d))[0]
-        df = loops.closed_loop(loops.ModelPlant(PAPER_MODEL), kp, 0.001, scheme,
+        df = runners.closed_loop(plants.ModelPlant(PAPER_MODEL), kp, 0.001, scheme,
                              command_limits=None, duration=30.0)
         tail = np.abs(df["theta"].to_numpy()[-100:] - 1.0).max()
         assert stable == (tail < 1e-3), (scheme, kp)
@@ -230,7 +232,7 @@ def test_characteristic_polynomial_matches_simulation_growth():
 def test_virtual_robot_loop_runs_within_limits():
     robot_mod = pytest.importorskip("paperlib.robot")
     robot = robot_mod.VirtualRobot(seed=0)
-    df = loops.closed_loop(robot, 0.011, 0.0, "none", model=PAPER_MODEL, duration=5.0)
+    df = runners.closed_loop(robot, 0.011, 0.0, "none", model=PAPER_MODEL, duration=5.0)
     assert isinstance(df, pd.DataFrame) and len(df) == round(5.0 / paper.DT)
     assert df["u1"].abs().max() <= 64
     # the robot turns towards the set-point
@@ -248,10 +250,10 @@ def test_runner_fast_path_equals_the_series_interface():
 
     kw = dict(kp=0.02, ki=1e-4, scheme="predictor", horizon=4, duration=3.0, disturbance=2e-3,
               disturbance_time=1.0, seed=3)
-    fast = loops.closed_loop(VirtualRobot(seed=3), **kw)
-    slow = loops.closed_loop(_series_only(VirtualRobot(seed=3)), **kw)
+    fast = runners.closed_loop(VirtualRobot(seed=3), **kw)
+    slow = runners.closed_loop(_series_only(VirtualRobot(seed=3)), **kw)
     pd.testing.assert_frame_equal(fast, slow, check_exact=True)
     # a plant without true_pose records NaN for the actual heading
     bare = _series_only(VirtualRobot(seed=3))
     bare.true_pose = None
-    assert loops.closed_loop(bare, **kw)["theta_true"].isna().all()
+    assert runners.closed_loop(bare, **kw)["theta_true"].isna().all()

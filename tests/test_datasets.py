@@ -5,8 +5,9 @@ import hashlib
 import numpy as np
 import pytest
 
-from paperlib import datasets, identify, paper, paths
-from paperlib.checks import DataError
+from paperlib import datasets, identify, paper
+from paperlib.datasets import paths
+from paperlib.datasets.schema import DataError
 
 
 @pytest.mark.parametrize("name", datasets.NAMES)

@@ -6,7 +6,7 @@ import pytest
 from conftest import prbs_inputs, simulate_with_equation_noise
 from scipy import signal, stats
 
-from paperlib import experiments
+from paperlib import studies
 from paperlib.identify import (
     delay_scan,
     fit_arx_line,
@@ -200,12 +200,12 @@ def test_bad_inputs_are_refused_with_a_clear_message():
 
 # ------------------------------------------------------------------ studies on the robot
 def test_camera_view_is_the_robot_camera_applied_to_a_perfect_record():
-    record = experiments.noise_free_record(n=300)
+    record = studies.noise_free_record(n=300)
     quiet = DEFAULT_PARAMS.with_changes(position_noise_px=0.0, heading_noise_rad=0.0)
-    seen = experiments.camera_view(record, seed=0, params=quiet)
+    seen = studies.camera_view(record, seed=0, params=quiet)
     np.testing.assert_array_equal(seen["x"], np.round(record["x"]))
     np.testing.assert_array_equal(seen["theta"], record["theta"])
-    noisy = experiments.camera_view(record, seed=0)
+    noisy = studies.camera_view(record, seed=0)
     assert np.all(noisy["x"] == np.round(noisy["x"]))
     assert 0.01 < np.std(noisy["theta"] - record["theta"]) < 0.03
 
@@ -213,7 +213,7 @@ def test_camera_view_is_the_robot_camera_applied_to_a_perfect_record():
 def test_the_perfect_camera_sees_the_shipped_motion():
     from paperlib import datasets
     shipped = datasets.load("prbs_identification")
-    record = experiments.noise_free_record()
+    record = studies.noise_free_record()
     # same inputs, same physics: they differ only by the camera (0.35 px, whole px, 0.02 rad)
     np.testing.assert_array_equal(record["u1"], shipped["u1"])
     assert np.abs(record["x"] - shipped["x"]).max() < 3

@@ -5,9 +5,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from paperlib import experiments, loops, metrics, tuning
+from paperlib import studies
 from paperlib.model import PAPER_MODEL
-from paperlib.rootlocus import monic_theta_tf, poles_at_gain
+from paperlib.orientation import metrics, plants, runners, tuning
+from paperlib.orientation.rootlocus import monic_theta_tf, poles_at_gain
 
 
 @pytest.mark.parametrize("margin", [2.0, 3.0, 4.5])
@@ -83,15 +84,15 @@ def model_runs():
     for label, (kp, ki, scheme) in {"slow": (0.006, 1e-4, "none"),
                                     "fast": (0.05, 0.003, "predictor")}.items():
         for seed in (0, 1):
-            plant = loops.ModelPlant(PAPER_MODEL, noise_std=0.02, seed=seed, quantise=True)
-            df = loops.closed_loop(plant, kp, ki, scheme, duration=6.0, seed=seed)
+            plant = plants.ModelPlant(PAPER_MODEL, noise_std=0.02, seed=seed, quantise=True)
+            df = runners.closed_loop(plant, kp, ki, scheme, duration=6.0, seed=seed)
             runs[(label, seed)] = df
     return runs
 
 
 def test_trial_metrics_agree_with_the_one_run_metrics_and_take_the_band(model_runs):
-    m5 = experiments.trial_metrics(model_runs, band=0.05)
-    m20 = experiments.trial_metrics(model_runs, band=0.20)
+    m5 = studies.trial_metrics(model_runs, band=0.05)
+    m20 = studies.trial_metrics(model_runs, band=0.20)
     assert list(zip(m5["label"], m5["seed"], strict=True)) == list(model_runs)
     for i, df in enumerate(model_runs.values()):
         ref = metrics.step_metrics(df, "theta_true", band=0.05)
@@ -108,15 +109,15 @@ def test_trial_metrics_agree_with_the_one_run_metrics_and_take_the_band(model_ru
     assert (m20["crossings"] <= m5["crossings"]).all()
     assert set(m5["band"]) == {0.05}
     with pytest.raises(ValueError, match="empty"):
-        experiments.trial_metrics({})
+        studies.trial_metrics({})
     with pytest.raises(ValueError, match="columns"):
-        experiments.trial_metrics({("x", 0): model_runs[("slow", 0)].drop(columns="u")})
+        studies.trial_metrics({("x", 0): model_runs[("slow", 0)].drop(columns="u")})
 
 
 def test_compensator_parting_is_nominally_nil_and_not_otherwise():
     gains = pd.DataFrame({"scheme": ["predictor", "smith"], "kp": [0.02, 0.02],
                           "ki": [2e-4, 2e-4]})
-    table = experiments.compensator_parting(
+    table = studies.compensator_parting(
         PAPER_MODEL, gains, {"nominal": {}, "plant delay 9": {"true_delay": 9},
                              "input step": {"disturbance": 0.003, "disturbance_time": 3.0}},
         duration=8.0)
@@ -124,11 +125,11 @@ def test_compensator_parting_is_nominally_nil_and_not_otherwise():
     assert table.loc["nominal", "max |d theta| [rad]"] < 1e-12
     assert not table.loc["plant delay 9", "identical"]
     assert table.loc["input step", "max |d theta| [rad]"] > 1e-3
-    alone = experiments.compensator_parting(PAPER_MODEL, gains, {"d9": {"true_delay": 9}},
+    alone = studies.compensator_parting(PAPER_MODEL, gains, {"d9": {"true_delay": 9}},
                                             duration=8.0)
     assert alone.loc["d9", "max |d theta| [rad]"] == table.loc["plant delay 9",
                                                                "max |d theta| [rad]"]
     with pytest.raises(ValueError, match="predictor"):
-        experiments.compensator_parting(PAPER_MODEL, gains.assign(scheme=["none", "smith"]),
+        studies.compensator_parting(PAPER_MODEL, gains.assign(scheme=["none", "smith"]),
                                         {"nominal": {}})
 

@@ -5,14 +5,15 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from paperlib import figures, loops
+from paperlib import figures
 from paperlib.model import PAPER_MODEL
+from paperlib.orientation import plants, runners
 
 
 @pytest.fixture(scope="module")
 def runs():
-    plant = loops.ModelPlant(PAPER_MODEL)
-    return {s: loops.closed_loop(plant, 0.02, 1e-4, s, duration=3.0)
+    plant = plants.ModelPlant(PAPER_MODEL)
+    return {s: runners.closed_loop(plant, 0.02, 1e-4, s, duration=3.0)
             for s in ("none", "predictor", "smith")}
 
 

@@ -7,8 +7,13 @@ import pytest
 
 from paperlib import figures
 from paperlib.model import PAPER_MODEL
-from paperlib.rootlocus import dead_time_locus, delay_free_locus, locus_map, monic_theta_tf
-from paperlib.stability import critical_gain_vs_delay
+from paperlib.orientation.rootlocus import (
+    dead_time_locus,
+    delay_free_locus,
+    locus_map,
+    monic_theta_tf,
+)
+from paperlib.orientation.stability import critical_gain_vs_delay
 
 
 @pytest.fixture(autouse=True)

@@ -9,7 +9,7 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from paperlib import datasets, experiments, figures, paper, signals  # noqa: E402
+from paperlib import datasets, figures, paper, signals, studies  # noqa: E402
 from paperlib.identify import fit_els, residual_correlations, sampling_time_check  # noqa: E402
 
 
@@ -79,18 +79,18 @@ def test_els_validation_and_residual_figures(fitted):
 
 
 def test_experiment_figures():
-    loop = experiments.open_closed_loop_study(seeds=[0], n=400)
+    loop = studies.open_closed_loop_study(seeds=[0], n=400)
     fig = figures.plot_open_closed_loop(loop)
     assert len(fig.axes) == 2 and len(fig.axes[0].patches) == 2
-    table = experiments.excitation_study(amplitudes=(3.0, 10.0), seeds=[0], n=300)
-    fig = figures.plot_excitation(experiments.excitation_summary(table))
+    table = studies.excitation_study(amplitudes=(3.0, 10.0), seeds=[0], n=300)
+    fig = figures.plot_excitation(studies.excitation_summary(table))
     assert len(fig.axes) == 3
 
 
 def test_the_considerations_figure_draws_the_summary():
-    from paperlib import experiments
-    stored = experiments.load_studies()
-    summary = experiments.considerations_summary(stored["open_closed_loop"], stored["amplitude"],
+    from paperlib import studies
+    stored = studies.load_studies()
+    summary = studies.considerations_summary(stored["open_closed_loop"], stored["amplitude"],
                                                  stored["walls"])
     fig = figures.plot_considerations(summary)
     assert len(fig.axes) == 3

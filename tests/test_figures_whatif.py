@@ -5,8 +5,10 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
-from paperlib import figures, paper, stability, whatif
+from paperlib import figures, paper
 from paperlib.model import PAPER_MODEL
+from paperlib.orientation import stability
+from paperlib.studies import whatif
 
 
 @pytest.fixture(autouse=True)

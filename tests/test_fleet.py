@@ -1,10 +1,10 @@
-"""The batched robot fleet (paperlib.fleet) against the single VirtualRobot, and footprints."""
+"""The batched robot fleet (paperlib.robot.fleet) against the single VirtualRobot."""
 
 import numpy as np
 import pytest
 
-from paperlib.fleet import RobotFleet, footprints_overlap, pairwise_clearance
 from paperlib.robot import DEFAULT_PARAMS, VirtualRobot
+from paperlib.robot.fleet import RobotFleet, footprints_overlap, pairwise_clearance
 from paperlib.signals import prbs
 
 SEEDS = [3, 4, 5]

@@ -1,4 +1,4 @@
-"""Closed loops on a RobotFleet (paperlib.fleet_loops) against closed_loop on single robots.
+"""Closed loops on a RobotFleet (paperlib.orientation.fleet_runner) against single robots.
 
 Trial ``i`` of a batch must be ``closed_loop(VirtualRobot(params, seed), ...)``
 with its own gains. What is compared exactly and what to a rounding error:
@@ -21,11 +21,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from paperlib import experiments, loops, metrics
-from paperlib.controller import command_limits_u
-from paperlib.fleet_loops import fleet_closed_loop
+from paperlib import studies
 from paperlib.model import PAPER_MODEL
-from paperlib.observer import ThetaObserver
+from paperlib.orientation import metrics, runners
+from paperlib.orientation.controller import command_limits_u
+from paperlib.orientation.fleet_runner import fleet_closed_loop
+from paperlib.prediction.observer import ThetaObserver
 from paperlib.robot import DEFAULT_PARAMS, VirtualRobot
 
 #: (scheme, seed, kp, ki, horizon, torque [N m], torque time [s]): distinct event times
@@ -52,7 +53,7 @@ def _reference(scheme, seed, kp, ki, horizon, torque, when):
     if scheme == "observer":
         observer = ThetaObserver(PAPER_MODEL, measurement_std=DEFAULT_PARAMS.heading_noise_rad,
                                  process_std=PROCESS_STD)
-    return loops.closed_loop(robot, kp, ki, "predictor" if observer else scheme,
+    return runners.closed_loop(robot, kp, ki, "predictor" if observer else scheme,
                              horizon=horizon, duration=DURATION, disturbance=torque,
                              disturbance_time=when, seed=seed, observer=observer)
 
@@ -99,14 +100,14 @@ def test_the_batch_exercises_what_it_claims_to(batch):
 
 @pytest.mark.parametrize("fleet_from", [1, 1000])     # one fleet batch; one robot per run
 def test_robot_trials_equal_per_run_closed_loops(monkeypatch, fleet_from):
-    from paperlib.experiments import orientation
+    from paperlib.studies import robot_loops as orientation
 
     monkeypatch.setattr(orientation, "FLEET_MIN_RUNS", fleet_from)
     gains = pd.DataFrame({"scheme": ["none", "predictor", "smith", "observer"],
                           "kp": [0.012, 0.03, 0.03, 0.03], "ki": [1e-5, 3e-5, 2e-5, 3e-5],
                           "horizon": [np.nan, 6, np.nan, 7], "label": ["a", "b", "c", "d"]})
     seeds = [2, 7]
-    table, runs = experiments.robot_trials(gains, seeds, duration=DURATION, disturbance=0.003,
+    table, runs = studies.robot_trials(gains, seeds, duration=DURATION, disturbance=0.003,
                                            disturbance_time=2.5, process_std=PROCESS_STD)
     assert list(zip(table.label, table.seed, strict=True)) == [
         (label, s) for label in "abcd" for s in seeds]

@@ -29,6 +29,6 @@ def test_the_first_transfer_function_imports_python_control():
 
 
 def test_the_loop_critical_gain_needs_no_python_control():
-    loaded = _loaded_after("import paperlib as pl\nfrom paperlib import stability\n"
+    loaded = _loaded_after("import paperlib as pl\nfrom paperlib.orientation import stability\n"
                            "stability.loop_critical_gain(pl.PAPER_MODEL)")
     assert "control" not in loaded

@@ -4,9 +4,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from paperlib import cases as case_tables
-from paperlib import controller, loops, metrics, signals
+from paperlib import signals
 from paperlib.model import PAPER_MODEL
+from paperlib.orientation import cases as case_tables
+from paperlib.orientation import controller, metrics, plants, runners
 from paperlib.robot import quantise_command
 
 
@@ -40,7 +41,7 @@ def test_theta_plant_is_the_step_by_step_difference_equation(quantise):
     torque = np.where(np.arange(n)[:, None] >= 30, 0.02 * (1 + np.arange(delays.size)), 0.0)
     jump = np.zeros((n, delays.size))
     jump[70] = [0.3, -0.2, 0.1, 0.5]
-    plant = loops.ThetaPlant(a1, a2, b1, b2, delays, weights=PAPER_MODEL.theta_input_weights(),
+    plant = plants.ThetaPlant(a1, a2, b1, b2, delays, weights=PAPER_MODEL.theta_input_weights(),
                              quantise=quantise)
     got = [plant.theta.copy()]
     for k in range(n - 1):
@@ -54,7 +55,7 @@ def test_theta_plant_is_the_step_by_step_difference_equation(quantise):
 
 def test_theta_plant_noise_is_the_counter_generator():
     a1, a2, b1, b2 = PAPER_MODEL.coefficients["theta"]
-    plant = loops.ThetaPlant(a1, a2, b1, b2, [8, 8, 8], weights=(1.0, 1.0),
+    plant = plants.ThetaPlant(a1, a2, b1, b2, [8, 8, 8], weights=(1.0, 1.0),
                              noise_std=[0.0, 0.02, 0.5], seeds=[3, 4, 5])
     for k in range(5):
         expected = np.array([0.0, 0.02, 0.5]) * signals.gaussian_noise([3, 4, 5], k)
@@ -74,12 +75,12 @@ def test_distinct_event_times_are_each_applied_at_their_own_time():
                                    disturbance=[0.01] * 3 + [0.0] * 3,
                                    output_step=[0.0] * 3 + [0.3] * 3,
                                    disturbance_time=2.5, output_step_time=5.0, **gains)
-    run = loops.simulate_cases(PAPER_MODEL, cases, duration=8.0, record=True)
-    plain = loops.simulate_cases(PAPER_MODEL, cases.assign(disturbance=0.0, output_step=0.0),
+    run = runners.simulate_cases(PAPER_MODEL, cases, duration=8.0, record=True)
+    plain = runners.simulate_cases(PAPER_MODEL, cases.assign(disturbance=0.0, output_step=0.0),
                                  duration=8.0)
     t = run.t
     for i in range(6):
-        ref = loops.case_closed_loop(PAPER_MODEL, cases.iloc[i], duration=8.0)
+        ref = runners.case_closed_loop(PAPER_MODEL, cases.iloc[i], duration=8.0)
         np.testing.assert_allclose(run.theta_true[:, i], ref["theta_true"], rtol=0, atol=1e-12)
         changed = np.flatnonzero(np.abs(run.theta_true[:, i] - plain.theta_true[:, i]) > 1e-12)
         event = 2.5 if i < 3 else 5.0
@@ -111,24 +112,24 @@ def test_make_cases_owns_the_defaults_and_the_horizon_rule():
 
 def test_loop_batch_unpacks_and_converts_to_pandas():
     cases = case_tables.make_cases(PAPER_MODEL, kp=[0.05, 0.1], scheme="predictor")
-    run = loops.simulate_cases(PAPER_MODEL, cases, duration=1.0, record=True)
+    run = runners.simulate_cases(PAPER_MODEL, cases, duration=1.0, record=True)
     table, traj = run
     assert table is run.metrics and set(traj) == {"t", "theta", "theta_true", "theta_fed", "u"}
     long = run.to_pandas()
     assert len(long) == 2 * run.t.size
     np.testing.assert_array_equal(long.loc[long.case == 1, "u"], run.u[:, 1])
-    assert loops.simulate_cases(PAPER_MODEL, cases, duration=1.0).u is None
+    assert runners.simulate_cases(PAPER_MODEL, cases, duration=1.0).u is None
 
 
 def test_predictor_and_smith_are_identical_on_the_nominal_loop():
     """Same PI, exact noise-free model: both feed theta_{k+h}, so the responses coincide."""
     cases = case_tables.make_cases(PAPER_MODEL, kp=[0.05, 0.1, 0.15] * 2, ki=0.002,
                                    scheme=["predictor"] * 3 + ["smith"] * 3)
-    run = loops.simulate_cases(PAPER_MODEL, cases, record=True)
+    run = runners.simulate_cases(PAPER_MODEL, cases, record=True)
     assert np.abs(run.theta_true[:, :3] - run.theta_true[:, 3:]).max() < 1e-12
     assert np.abs(run.u[:, :3] - run.u[:, 3:]).max() < 1e-12
     # and they part as soon as the model is wrong
-    wrong = loops.simulate_cases(PAPER_MODEL, cases.assign(gain_error=0.3), record=True)
+    wrong = runners.simulate_cases(PAPER_MODEL, cases.assign(gain_error=0.3), record=True)
     assert np.abs(wrong.theta_true[:, :3] - wrong.theta_true[:, 3:]).max() > 1e-3
 
 
@@ -152,8 +153,8 @@ def test_metrics_take_the_band_and_compute_iae_offset_and_variance():
 def test_model_plant_theta_is_the_batch_plant():
     case = case_tables.make_cases(PAPER_MODEL, kp=0.08, ki=0.002, scheme="smith",
                                   noise_std=0.02, seed=9, true_delay=9)
-    one = loops.case_closed_loop(PAPER_MODEL, case.iloc[0], quantise=True)
-    batch = loops.simulate_cases(PAPER_MODEL, case, quantise=True, record=True)
+    one = runners.case_closed_loop(PAPER_MODEL, case.iloc[0], quantise=True)
+    batch = runners.simulate_cases(PAPER_MODEL, case, quantise=True, record=True)
     np.testing.assert_array_equal(one["theta"], batch.theta[:, 0])
     np.testing.assert_array_equal(one["u"], batch.u[:, 0])
     assert isinstance(one, pd.DataFrame)

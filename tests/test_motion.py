@@ -1,9 +1,9 @@
-"""The heading step in motion (paperlib.motion): the gaps an animation shows."""
+"""The heading step in motion (paperlib.position.motion): the gaps an animation shows."""
 
 import numpy as np
 import pytest
 
-from paperlib import motion
+from paperlib.position import motion
 
 
 def _shifted_runs(lag=3, lead=4, noise=0.0, fed_offset=0.01, n=200, dt=0.027):

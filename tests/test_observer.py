@@ -1,10 +1,10 @@
-"""The online predictors (paperlib.observer): the paper's recursion and the observer."""
+"""The online predictors (paperlib.prediction.observer): the paper's recursion and the observer."""
 
 import numpy as np
 import pytest
 
 from paperlib import PAPER_MODEL
-from paperlib.observer import (
+from paperlib.prediction.observer import (
     ObserverPredictor,
     RecursivePredictor,
     ThetaObserver,

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import paperlib as pl
-from paperlib import summary
+from paperlib.datasets import summary
 from paperlib.figures import plot_field_view, plot_record_panels, save
 from paperlib.signals import piecewise
 

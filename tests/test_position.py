@@ -1,17 +1,11 @@
-"""The position law (paperlib.position) and the path-following runs (paperlib.path_following)."""
+"""The position law (paperlib.position) and the path-following runs (paperlib.position.runs)."""
 
 import numpy as np
 import pytest
 
 from paperlib import PAPER_MODEL
-from paperlib import path_following as pf
-from paperlib.position import (
-    WaypointFollower,
-    WheelMap,
-    check_waypoints,
-    polar_law,
-    unicycle_go_to,
-)
+from paperlib.position import WaypointFollower, WheelMap, check_waypoints, polar_law, unicycle_go_to
+from paperlib.position import runs as pf
 
 GAINS = dict(k_rho=2.0, k_alpha=4.0, v_max=100.0)
 
@@ -72,7 +66,7 @@ def test_bad_inputs_are_refused_with_a_clear_error():
     with pytest.raises(ValueError, match="NaN"):
         check_waypoints([[np.nan, 100.0]])
     with pytest.raises(ValueError, match="horizon"):
-        from paperlib.observer import RecursivePredictor
+        from paperlib.prediction.observer import RecursivePredictor
         RecursivePredictor(horizon=0)
     with pytest.raises(ValueError, match="k_alpha"):
         WaypointFollower([[100.0, 100.0]], k_alpha=-1.0)

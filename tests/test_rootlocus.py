@@ -8,7 +8,7 @@ import pytest
 
 from paperlib import paper
 from paperlib.model import PAPER_MODEL
-from paperlib.rootlocus import (
+from paperlib.orientation.rootlocus import (
     critical_gain,
     critical_poles,
     dead_time_locus,

@@ -7,8 +7,8 @@ import pytest
 from paperlib import paper
 from paperlib.identify import prediction_error_vs_horizon
 from paperlib.model import PAPER_MODEL
+from paperlib.orientation.stability import critical_gain_vs_delay
 from paperlib.signals import prbs
-from paperlib.stability import critical_gain_vs_delay
 
 
 def closed_loop_radius(model, delay, extra_delay, gain):
@@ -102,7 +102,7 @@ def test_prediction_error_rejects_bad_horizons_and_short_records():
 def test_loop_margins_exact_and_python_control():
     import pandas as pd
 
-    from paperlib import cases, loops, stability
+    from paperlib.orientation import cases, runners, stability
 
     loops_table = pd.DataFrame({"scheme": ["none", "none", "predictor", "smith"],
                                 "kp": [0.02, 0.0084, 0.0152, 0.0538],
@@ -125,7 +125,7 @@ def test_loop_margins_exact_and_python_control():
     c = cases.make_cases(PAPER_MODEL, kp=loops_table["kp"].to_numpy(),
                          ki=loops_table["ki"].to_numpy(),
                          scheme=loops_table["scheme"].to_numpy(), noise_std=0.02, seed=3)
-    run = loops.simulate_cases(PAPER_MODEL, c, duration=400.0, record=True)
+    run = runners.simulate_cases(PAPER_MODEL, c, duration=400.0, record=True)
     late = run.t > 50.0
     rms = run.u[late].std(axis=0) / 0.02
     np.testing.assert_allclose(rms, m["noise_to_command"].to_numpy(), rtol=0.1)

@@ -4,11 +4,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from paperlib import cases, stability, tuning, whatif
-from paperlib.controller import channel_terms, predictor_coefficients
-from paperlib.experiments import tuned_trials as trials
 from paperlib.model import PAPER_MODEL
-from paperlib.observer import ThetaObserver, steady_state_gain
+from paperlib.orientation import cases, stability, tuning
+from paperlib.orientation.controller import channel_terms, predictor_coefficients
+from paperlib.prediction.observer import ThetaObserver, steady_state_gain
+from paperlib.studies import tuned_trials as trials
+from paperlib.studies import whatif
 
 QUICK_RULE = {**trials.ROBOT_RULE, "seeds": (1000, 1001)}
 

@@ -4,9 +4,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from paperlib import cases as case_tables
-from paperlib import controller, experiments, loops, metrics, stability, tuning, whatif
+from paperlib import studies
 from paperlib.model import PAPER_MODEL
+from paperlib.orientation import cases as case_tables
+from paperlib.orientation import controller, metrics, runners, stability, tuning
+from paperlib.studies import whatif
 
 
 @pytest.fixture(scope="module")
@@ -16,7 +18,7 @@ def batch():
     cases["disturbance"] = np.where(idx % 3 == 0, 0.01, 0.0)
     cases["disturbance_time"] = np.where(idx % 2 == 0, 4.0, np.nan)
     cases["output_step"] = np.where(idx % 5 == 1, 0.2, 0.0)
-    result, traj = loops.simulate_cases(PAPER_MODEL, cases, duration=8.0, record=True)
+    result, traj = runners.simulate_cases(PAPER_MODEL, cases, duration=8.0, record=True)
     return cases, result, traj
 
 
@@ -24,7 +26,7 @@ def test_batch_agrees_with_closed_loop_case_by_case(batch):
     cases, result, traj = batch
     checked = 0
     for i in range(len(cases)):
-        df = loops.case_closed_loop(PAPER_MODEL, cases.iloc[i], duration=8.0)
+        df = runners.case_closed_loop(PAPER_MODEL, cases.iloc[i], duration=8.0)
         ref = df[["theta", "theta_fed", "u", "theta_true"]].to_numpy()
         got = np.column_stack([traj["theta"][:, i], traj["theta_fed"][:, i], traj["u"][:, i],
                                traj["theta_true"][:, i]])
@@ -42,10 +44,10 @@ def test_batch_agrees_with_closed_loop_case_by_case(batch):
 
 def test_batch_agrees_with_quantised_runner():
     cases = case_tables.random_cases(12, seed=5, schemes=("none", "predictor"), noise_std=0.0)
-    _, traj = loops.simulate_cases(PAPER_MODEL, cases, duration=4.0, record=True,
+    _, traj = runners.simulate_cases(PAPER_MODEL, cases, duration=4.0, record=True,
                                 quantise=True)
     for i in range(len(cases)):
-        df = loops.case_closed_loop(PAPER_MODEL, cases.iloc[i], duration=4.0, quantise=True)
+        df = runners.case_closed_loop(PAPER_MODEL, cases.iloc[i], duration=4.0, quantise=True)
         if np.isfinite(df["theta"]).all():
             np.testing.assert_allclose(traj["theta"][:, i], df["theta"], atol=1e-9)
 
@@ -73,7 +75,7 @@ def test_unstable_cases_flagged():
         {**base, "kp": 0.3 * kc_pred, "scheme": "smith"},
         {**base, "kp": 0.3 * kc_pred, "true_delay": 12, "scheme": "predictor"},   # mismatch
     ])
-    result = loops.simulate_cases(PAPER_MODEL, cases).metrics
+    result = runners.simulate_cases(PAPER_MODEL, cases).metrics
     assert list(result["stable"]) == [True, False, True, False, True, False]
     assert not result.loc[[1, 3, 5], "settled"].any()
 
@@ -81,17 +83,17 @@ def test_unstable_cases_flagged():
 def test_bad_cases():
     good = case_tables.random_cases(3, seed=0)
     with pytest.raises(ValueError, match="missing the columns"):
-        loops.simulate_cases(PAPER_MODEL, good.drop(columns="kp"))
+        runners.simulate_cases(PAPER_MODEL, good.drop(columns="kp"))
     with pytest.raises(ValueError, match="true_delay"):
-        loops.simulate_cases(PAPER_MODEL, good.assign(true_delay=-1))
+        runners.simulate_cases(PAPER_MODEL, good.assign(true_delay=-1))
     with pytest.raises(ValueError, match="scheme"):
-        loops.simulate_cases(PAPER_MODEL, good.assign(scheme="pid"))
+        runners.simulate_cases(PAPER_MODEL, good.assign(scheme="pid"))
     with pytest.raises(ValueError, match="NaN"):
-        loops.simulate_cases(PAPER_MODEL, good.assign(kp=np.nan))
+        runners.simulate_cases(PAPER_MODEL, good.assign(kp=np.nan))
     with pytest.raises(ValueError, match="DataFrame"):
-        loops.simulate_cases(PAPER_MODEL, good.to_dict())
+        runners.simulate_cases(PAPER_MODEL, good.to_dict())
     with pytest.raises(ValueError, match="horizon"):
-        loops.simulate_cases(PAPER_MODEL,
+        runners.simulate_cases(PAPER_MODEL,
                              good.assign(scheme="smith", horizon=good.predictor_delay))
 
 
@@ -164,7 +166,7 @@ def test_tune_pi_simc_rule_and_its_grid():
                               PAPER_MODEL)), "gain_error": 0.0,
                           "pole_error": 0.0, "noise_std": 0.01, "seed": [3, 4],
                           "scheme": "predictor"})
-    runs = loops.simulate_cases(PAPER_MODEL, cases, quantise=True).metrics
+    runs = runners.simulate_cases(PAPER_MODEL, cases, quantise=True).metrics
     row = grid[grid["kp"] == 0.04].iloc[0]
     assert row["iae"] == pytest.approx(runs["iae"].mean(), rel=1e-12)
     assert row["worst_settling"] == pytest.approx(runs["settling_time"].max(), rel=1e-12)
@@ -181,11 +183,11 @@ def test_robot_trials_are_closed_loops_on_the_robot():
 
     gains = pd.DataFrame({"scheme": ["none", "predictor"], "kp": [0.01, 0.02],
                           "ki": [0.0, 1e-4], "horizon": [0, 7], "label": ["plain", "pred"]})
-    table, runs = experiments.robot_trials(gains, seeds=[2, 3], duration=2.0)
+    table, runs = studies.robot_trials(gains, seeds=[2, 3], duration=2.0)
     assert list(table["label"]) == ["plain", "plain", "pred", "pred"]
     assert list(table["seed"]) == [2, 3, 2, 3]
     assert set(runs) == {("plain", 2), ("plain", 3), ("pred", 2), ("pred", 3)}
-    ref = loops.closed_loop(VirtualRobot(seed=3), 0.02, 1e-4, "predictor", horizon=7,
+    ref = runners.closed_loop(VirtualRobot(seed=3), 0.02, 1e-4, "predictor", horizon=7,
                           duration=2.0, seed=3)
     pd.testing.assert_frame_equal(runs[("pred", 3)], ref)
     m = metrics.step_metrics(ref, "theta_true")
@@ -195,9 +197,9 @@ def test_robot_trials_are_closed_loops_on_the_robot():
     # different camera seeds give different measurements
     assert not np.allclose(runs[("pred", 2)]["theta"], runs[("pred", 3)]["theta"])
     with pytest.raises(ValueError, match="scheme, kp, ki"):
-        experiments.robot_trials(pd.DataFrame({"kp": [0.01]}), seeds=[0])
+        studies.robot_trials(pd.DataFrame({"kp": [0.01]}), seeds=[0])
     with pytest.raises(ValueError, match="seeds"):
-        experiments.robot_trials(gains, seeds=[])
+        studies.robot_trials(gains, seeds=[])
 
 
 def test_estimator_bias_ls_biased_els_not():
@@ -220,7 +222,7 @@ def _nominal_cases(delays, scheme="none", kp=0.03, ki=0.0, model_delay=8, **extr
 
 
 def test_loop_poles_are_the_root_locus_poles_for_a_proportional_loop():
-    from paperlib.rootlocus import poles_at_gain
+    from paperlib.orientation.rootlocus import poles_at_gain
 
     delays = (2, 5, 8, 13)
     poles = stability.loop_poles(PAPER_MODEL, _nominal_cases(delays, kp=0.03))
@@ -234,7 +236,7 @@ def test_loop_poles_are_the_root_locus_poles_for_a_proportional_loop():
 
 def test_spectral_radius_agrees_with_the_stable_flag():
     cases = case_tables.random_cases(300, seed=3)
-    result = loops.simulate_cases(PAPER_MODEL, cases, duration=1.0).metrics
+    result = runners.simulate_cases(PAPER_MODEL, cases, duration=1.0).metrics
     radius = stability.spectral_radius(PAPER_MODEL, cases)
     clear = np.abs(radius - 1.0) > 1e-6
     assert clear.sum() > 290
@@ -254,7 +256,7 @@ def test_critical_kp_is_the_root_locus_limit_and_the_simulated_boundary():
     mismatch = _nominal_cases([10], "predictor", ki=0.001)
     k = stability.critical_kp(PAPER_MODEL, mismatch)[0]
     assert 0.02 < k < 1.0
-    around = loops.simulate_cases(PAPER_MODEL, pd.concat([mismatch.assign(kp=0.99 * k),
+    around = runners.simulate_cases(PAPER_MODEL, pd.concat([mismatch.assign(kp=0.99 * k),
                                                        mismatch.assign(kp=1.01 * k)])).metrics
     assert list(around["stable"]) == [True, False]
     assert np.isinf(stability.critical_kp(PAPER_MODEL, _nominal_cases([8]), kp_max=0.01)[0])
@@ -288,7 +290,8 @@ def test_delay_mismatch_sweep():
     # with no mismatch the sweep is the same loop as one simulate_cases case
     row = table[(table["scheme"] == "predictor") & (table["mismatch"] == 0)
                 & (table["gain_error"] == 0.0)].iloc[0]
-    single = loops.simulate_cases(PAPER_MODEL, pd.DataFrame([row[list(case_tables.CASE_COLUMNS)]]),
+    one = pd.DataFrame([row[list(case_tables.CASE_COLUMNS)]])
+    single = runners.simulate_cases(PAPER_MODEL, one,
                                duration=6.0).metrics.iloc[0]
     assert row["iae"] == pytest.approx(single["iae"], rel=1e-12)
     # the predictor is best when it assumes the right delay
@@ -323,7 +326,7 @@ def test_cases_for_gains_expands_loops_by_seeds_and_runs():
     assert list(cases.horizon) == [0, 0, 5, 5]
     assert (cases.true_delay == 9).all() and (cases.predictor_delay == PAPER_MODEL.delay).all()
     assert (cases.push == "a").all()
-    runs = loops.simulate_cases(PAPER_MODEL, cases, duration=2.0).metrics
+    runs = runners.simulate_cases(PAPER_MODEL, cases, duration=2.0).metrics
     assert len(runs) == 4 and runs.loc[2, "kp"] == 0.05
     default = case_tables.cases_for_gains(gains.drop(columns="horizon"))
     assert list(default.horizon) == [0, PAPER_MODEL.delay - 1]
@@ -333,7 +336,7 @@ def test_cases_for_gains_expands_loops_by_seeds_and_runs():
 
 def test_robot_gain_sweep_is_robot_trials_over_the_grid():
     kp = [0.01, 0.02]
-    table, trials = experiments.robot_gain_sweep(kp, seeds=[0, 1], horizons=(3, 7),
+    table, trials = studies.robot_gain_sweep(kp, seeds=[0, 1], horizons=(3, 7),
                                                  factors=(4.0, 64.0),
                                         duration=2.0)
     # none once (horizon 0), the predictor per horizon; each for every factor and Kp
@@ -347,22 +350,22 @@ def test_robot_gain_sweep_is_robot_trials_over_the_grid():
     # one row recomputed from robot_trials directly
     row = table[(table.scheme == "predictor") & (table.horizon == 3) & (table.factor == 64.0)
                 & (table.kp == 0.02)].iloc[0]
-    ref, _ = experiments.robot_trials(pd.DataFrame([row[["scheme", "kp", "ki", "horizon"]]]),
+    ref, _ = studies.robot_trials(pd.DataFrame([row[["scheme", "kp", "ki", "horizon"]]]),
                                       [0, 1], duration=2.0)
     assert row["settling_median"] == ref["settling_time"].median()
     assert row["settling_max"] == ref["settling_time"].max()
     assert row["overshoot_max"] == ref["overshoot"].max()
     assert row["settled"] == bool(np.isfinite(ref["settling_time"]).all())
     with pytest.raises(ValueError, match="kp_grid"):
-        experiments.robot_gain_sweep([0.01, -0.01], seeds=[0])
+        studies.robot_gain_sweep([0.01, -0.01], seeds=[0])
     with pytest.raises(ValueError, match="kp_grid"):
-        experiments.robot_gain_sweep([], seeds=[0])
+        studies.robot_gain_sweep([], seeds=[0])
     with pytest.raises(ValueError, match="schemes"):
-        experiments.robot_gain_sweep([0.01], seeds=[0], schemes=("pid",))
+        studies.robot_gain_sweep([0.01], seeds=[0], schemes=("pid",))
     with pytest.raises(ValueError, match="horizons"):
-        experiments.robot_gain_sweep([0.01], seeds=[0], horizons=())
+        studies.robot_gain_sweep([0.01], seeds=[0], horizons=())
     with pytest.raises(ValueError, match="horizon"):
-        experiments.robot_gain_sweep([0.01], seeds=[0], horizons=(9,), duration=0.5)
+        studies.robot_gain_sweep([0.01], seeds=[0], horizons=(9,), duration=0.5)
 
 
 def test_best_settling_picks_the_fastest_loop_that_always_settles():
@@ -370,11 +373,11 @@ def test_best_settling_picks_the_fastest_loop_that_always_settles():
                           "horizon": [0, 0, 5, 7, 7], "kp": [0.01, 0.02, 0.02, 0.03, 0.04],
                           "settling_median": [0.9, 0.6, 0.5, 0.3, 0.4],
                           "settled": [True, False, True, False, True]})
-    best = experiments.best_settling(table)
+    best = studies.best_settling(table)
     assert list(best.index) == ["none", "predictor"]
     assert best.loc["none", "kp"] == 0.01              # the faster one did not always settle
     assert best.loc["predictor", "kp"] == 0.04
     with pytest.raises(ValueError, match="settles on every seed"):
-        experiments.best_settling(table.assign(settled=table.scheme == "none"))
+        studies.best_settling(table.assign(settled=table.scheme == "none"))
     with pytest.raises(ValueError, match="robot_gain_sweep"):
-        experiments.best_settling(table.drop(columns="settled"))
+        studies.best_settling(table.drop(columns="settled"))

@@ -100,7 +100,7 @@ def animate_heading_step(motion, path, robot_px, every=3, fps=12, dpi=60, zoom_p
     Parameters
     ----------
     motion : dict
-        :func:`paperlib.motion.heading_step_motion`.
+        :func:`paperlib.position.motion.heading_step_motion`.
     path : path-like
         The GIF to write.
     robot_px : tuple

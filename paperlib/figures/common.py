@@ -4,7 +4,7 @@ import struct
 
 import matplotlib as mpl
 
-from ..paths import figures_dir
+from ..datasets.paths import figures_dir
 
 __all__ = ["SAVE_DPI", "save", "set_style"]
 

@@ -30,7 +30,7 @@ def fig10(runs, column="theta", t_max=15.0, zoom=2.0, ylim=(-0.2, 1.2), title=No
     Parameters
     ----------
     runs : mapping
-        ``{scheme: DataFrame}`` of :func:`paperlib.loops.closed_loop` results
+        ``{scheme: DataFrame}`` of :func:`paperlib.orientation.runners.closed_loop` results
         (columns ``t`` [s], ``setpoint`` and ``column`` [rad]); schemes
         ``"none"``, ``"predictor"``, ``"smith"``.
     column : str
@@ -172,7 +172,7 @@ def plot_settling_vs_gain(table, ratio=2.0, y_max=2.0):
     Parameters
     ----------
     table : pandas.DataFrame
-        The ``table`` of :func:`paperlib.experiments.robot_gain_sweep` (columns
+        The ``table`` of :func:`paperlib.studies.robot_gain_sweep` (columns
         ``scheme, horizon, factor, kp, settling_median, settled``).
     ratio : float
         Draws the best median of the uncompensated loop divided by ``ratio``

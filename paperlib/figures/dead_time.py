@@ -7,7 +7,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.patches import Rectangle
 
-from ..rootlocus import RootLocus
+from ..orientation.rootlocus import RootLocus
 
 __all__ = ["fig6", "fig7", "plot_critical_gain_curve", "plot_root_locus"]
 
@@ -42,15 +42,15 @@ def _draw_locus(ax, locus):
 def plot_root_locus(locus, title=None, *, lim=1.1, zoom=None):
     """Root locus of ``1 + K G(z) = 0`` with the unit circle and the critical gain marked.
 
-    Draws a :class:`paperlib.rootlocus.RootLocus` (from
-    :func:`paperlib.rootlocus.locus_map`, whose branches come from
+    Draws a :class:`paperlib.orientation.rootlocus.RootLocus` (from
+    :func:`paperlib.orientation.rootlocus.locus_map`, whose branches come from
     python-control's ``root_locus_map``): open-loop poles are crosses (a
     multiple pole is labelled with its multiplicity), zeros circles, and the
     closed-loop poles on the unit circle at the critical gain filled dots.
 
     Parameters
     ----------
-    locus : paperlib.rootlocus.RootLocus
+    locus : paperlib.orientation.rootlocus.RootLocus
         The locus of a discrete SISO open loop.
     title : str, optional
     lim : float
@@ -72,7 +72,7 @@ def plot_root_locus(locus, title=None, *, lim=1.1, zoom=None):
         increasing limits.
     """
     if not isinstance(locus, RootLocus):
-        raise ValueError(f"locus must be a paperlib.rootlocus.RootLocus, got "
+        raise ValueError(f"locus must be a paperlib.orientation.rootlocus.RootLocus, got "
                          f"{type(locus).__name__}; compute it with rootlocus.locus_map(sys).")
     if not locus.discrete:
         raise ValueError("plot_root_locus draws the unit circle of a discrete system; give the "
@@ -121,8 +121,8 @@ def fig6(locus, *, zoom=(0.5, 1.06, -0.3, 0.3)):
 
     Parameters
     ----------
-    locus : paperlib.rootlocus.RootLocus
-        :func:`paperlib.rootlocus.dead_time_locus` (its ``dead_time`` and
+    locus : paperlib.orientation.rootlocus.RootLocus
+        :func:`paperlib.orientation.rootlocus.dead_time_locus` (its ``dead_time`` and
         ``velocity_pole`` write the title).
     zoom : tuple of float, optional
         Region magnified beside the plane (see :func:`plot_root_locus`); None for none.
@@ -142,8 +142,8 @@ def fig7(locus):
 
     Parameters
     ----------
-    locus : paperlib.rootlocus.RootLocus
-        :func:`paperlib.rootlocus.delay_free_locus`.
+    locus : paperlib.orientation.rootlocus.RootLocus
+        :func:`paperlib.orientation.rootlocus.delay_free_locus`.
 
     Returns
     -------
@@ -157,12 +157,12 @@ def fig7(locus):
 def _check_theta_locus(locus, make):
     if not isinstance(locus, RootLocus) or locus.dead_time is None:
         raise ValueError(f"give the locus of eq. (6) as a RootLocus with its dead time, "
-                         f"from paperlib.rootlocus.{make}; got {type(locus).__name__}.")
+                         f"from paperlib.orientation.rootlocus.{make}; got {type(locus).__name__}.")
 
 
 def plot_critical_gain_curve(table, marks=(), paper_points=()):
     """The stability limit against the dead time (a table of
-    :func:`paperlib.stability.critical_gain_vs_delay`).
+    :func:`paperlib.orientation.stability.critical_gain_vs_delay`).
 
     Parameters
     ----------

@@ -372,7 +372,7 @@ def plot_open_closed_loop(table):
     Parameters
     ----------
     table : pandas.DataFrame
-        Output of :func:`paperlib.experiments.open_closed_loop_study`.
+        Output of :func:`paperlib.studies.open_closed_loop_study`.
 
     Returns
     -------
@@ -403,7 +403,7 @@ def plot_excitation(summary):
     Parameters
     ----------
     summary : pandas.DataFrame
-        Output of :func:`paperlib.experiments.excitation_summary`.
+        Output of :func:`paperlib.studies.excitation_summary`.
 
     Returns
     -------

@@ -131,7 +131,7 @@ def plot_considerations(summary):
     Parameters
     ----------
     summary : dict of str to pandas.DataFrame
-        :func:`paperlib.experiments.considerations_summary` of the closed-loop,
+        :func:`paperlib.studies.considerations_summary` of the closed-loop,
         amplitude and walls studies.
 
     Returns

@@ -2,7 +2,7 @@
 
 The static sweeps and the interactive panel draw with the same functions:
 :func:`plot_response_and_locus` is what :func:`interactive_panel` redraws on every
-change of a slider, and it computes with :mod:`paperlib.whatif`, as the
+change of a slider, and it computes with :mod:`paperlib.studies.whatif`, as the
 sweeps do.
 """
 
@@ -42,7 +42,7 @@ def plot_stability_map(table, markers=None, critical=None):
     Parameters
     ----------
     table : pandas.DataFrame
-        :func:`paperlib.whatif.stability_map` on a grid of ``kp`` x ``ki`` values
+        :func:`paperlib.studies.whatif.stability_map` on a grid of ``kp`` x ``ki`` values
         (both positive: the axes are logarithmic).
     markers : mapping, optional
         ``{label: (scheme, kp, ki)}`` points to mark (e.g. the tuned gains);
@@ -102,7 +102,7 @@ def plot_delay_mismatch(table):
     Parameters
     ----------
     table : pandas.DataFrame
-        :func:`paperlib.whatif.delay_mismatch`.
+        :func:`paperlib.studies.whatif.delay_mismatch`.
 
     Returns
     -------
@@ -141,7 +141,7 @@ def plot_stability_limits_vs_delay(table, paper_with_delay=paper.CRITICAL_GAIN_W
     Parameters
     ----------
     table : pandas.DataFrame
-        :func:`paperlib.stability.critical_gain_table`.
+        :func:`paperlib.orientation.stability.critical_gain_table`.
     paper_with_delay, paper_no_delay : float
         The paper's limits read off Figs. 6 and 7 (monic locus gain).
     paper_delay : int
@@ -188,8 +188,8 @@ def plot_estimator_bias(summary, coefficient="a1"):
     Parameters
     ----------
     summary : pandas.DataFrame
-        :func:`paperlib.whatif.bias_summary` of an
-        :func:`~paperlib.whatif.estimator_bias` table.
+        :func:`paperlib.studies.whatif.bias_summary` of an
+        :func:`~paperlib.studies.whatif.estimator_bias` table.
     coefficient : str
         The coefficient shown on every line (``a1`` carries the bias).
 
@@ -227,7 +227,7 @@ def plot_response_and_locus(result, t_max=5.0):
     Parameters
     ----------
     result : dict
-        :func:`paperlib.whatif.loop_response_and_poles`.
+        :func:`paperlib.studies.whatif.loop_response_and_poles`.
     t_max : float
         End of the time axis [s].
 
@@ -323,7 +323,7 @@ def interactive_panel(model, kp=0.015, ki=0.0, predictor=False, gain_error=0.0):
                                     description="model gain error", style=style),
     }
 
-    from .. import whatif as wi  # on first use: it imports scipy.signal (seconds)
+    from ..studies import whatif as wi  # on first use: it imports scipy.signal (seconds)
 
     def draw(**settings):
         fig = plot_response_and_locus(wi.loop_response_and_poles(model, **settings))

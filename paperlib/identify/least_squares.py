@@ -4,7 +4,7 @@ import numpy as np
 import pandas as pd
 from scipy import linalg
 
-from ..checks import DataError, check_delay, sampling_time, validate_data
+from ..datasets.schema import DataError, check_delay, sampling_time, validate_data
 from ..model import COEFFICIENT_NAMES, OUTPUTS, RobotModel
 from .common import EXCITE, NA, check_count, column_names
 from .regressors import _line_regressors
@@ -96,7 +96,7 @@ class _LineSolver:
         h = self.gram[idx, p]
         diag = np.diag(g).copy()
         if np.any(diag <= 0):
-            raise _RankError(idx[diag <= 0], np.inf)
+            raise _RankError(idx[diag <= 0], np.inf, zero=True)
         s = 1.0 / np.sqrt(diag)
         gs = g * s[:, None] * s[None, :]
         eig, vec = np.linalg.eigh(gs)
@@ -139,9 +139,9 @@ class _LineSolver:
 
 
 class _RankError(Exception):
-    def __init__(self, columns, cond):
+    def __init__(self, columns, cond, zero=False):
         super().__init__()
-        self.columns, self.cond = columns, cond
+        self.columns, self.cond, self.zero = columns, cond, zero
 
 
 def _rank_message(line, err, q_active=0):
@@ -149,7 +149,7 @@ def _rank_message(line, err, q_active=0):
     p = NA + 2
     # index p of the augmented array is the target: map back to column names
     labels = [names[c] if c < p else names[c - 1] for c in err.columns]
-    if np.isinf(err.cond):
+    if err.zero:
         what = f"column(s) {labels} are identically zero"
     else:
         what = f"columns {labels} are linearly dependent (condition number {err.cond:.3g})"
@@ -195,7 +195,7 @@ def fit_ls(data, delay=8):
     Raises
     ------
     ValueError
-        Bad data (see :func:`paperlib.checks.validate_data`), a delay not
+        Bad data (see :func:`paperlib.datasets.schema.validate_data`), a delay not
         smaller than the data, too few samples, or rank-deficient
         regressors (inputs that do not excite the model).
     """

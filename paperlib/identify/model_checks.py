@@ -5,7 +5,7 @@ compare several models (validation scores, Ljung-Box whiteness on estimation and
 import numpy as np
 import pandas as pd
 
-from ..checks import check_whole_numbers
+from ..datasets.schema import check_whole_numbers
 from ..model import OUTPUTS, RobotModel
 from .validation import fit_metrics, ljung_box, normalised_autocorrelation, validate
 

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from ..checks import check_delay, validate_data
+from ..datasets.schema import check_delay, validate_data
 from ..model import OUTPUTS
 from .common import NA
 

@@ -23,7 +23,7 @@ two output lags and one input lag).
 import numpy as np
 import pandas as pd
 
-from ..checks import check_delay, validate_data
+from ..datasets.schema import check_delay, validate_data
 from ..model import OUTPUTS, _input_factor
 from .common import check_count
 from .iv import fit_iv

@@ -5,7 +5,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from ..checks import validate_data
+from ..datasets.schema import validate_data
 from ..model import OUTPUTS, RobotModel
 from .common import check_count
 

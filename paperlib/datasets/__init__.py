@@ -1,0 +1,73 @@
+"""The data package: the schema and its checks, loading and generating the
+shipped records, where data and figures live, and the paper-vs-ours summary.
+"""
+
+from .paths import DATA, ROOT, figures_dir
+from .records import (
+    DESCRIPTIONS,
+    FORMATS,
+    GENERATORS,
+    NAMES,
+    UNITS,
+    WAYPOINTS,
+    DatasetNotFoundError,
+    check,
+    generate,
+    load,
+    main,
+    metadata,
+    prbs_identification,
+    read,
+    step_response,
+    to_csv_bytes,
+    validation_trajectory,
+    write,
+)
+from .schema import (
+    COLUMNS,
+    UNIFORM_RTOL,
+    DataError,
+    check_delay,
+    check_positive,
+    check_seeds,
+    check_whole_numbers,
+    sampling_time,
+    validate_data,
+)
+from .summary import SUMMARY_COLUMNS, Summary, write_markdown
+
+__all__ = [
+    "COLUMNS",
+    "DATA",
+    "DESCRIPTIONS",
+    "DataError",
+    "DatasetNotFoundError",
+    "FORMATS",
+    "GENERATORS",
+    "NAMES",
+    "ROOT",
+    "SUMMARY_COLUMNS",
+    "Summary",
+    "UNIFORM_RTOL",
+    "UNITS",
+    "WAYPOINTS",
+    "check",
+    "check_delay",
+    "check_positive",
+    "check_seeds",
+    "check_whole_numbers",
+    "figures_dir",
+    "generate",
+    "load",
+    "main",
+    "metadata",
+    "prbs_identification",
+    "read",
+    "sampling_time",
+    "step_response",
+    "to_csv_bytes",
+    "validate_data",
+    "validation_trajectory",
+    "write",
+    "write_markdown",
+]

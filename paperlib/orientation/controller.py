@@ -1,0 +1,451 @@
+"""The control law of section 6: a digital PI, the model-based predictor, the Smith predictor.
+
+The controller computes one signal ``u`` (the input of eq. 6) and sends
+``u1 = w1 u`` and ``u2 = w2 u`` with ``(w1, w2)`` from
+:meth:`~paperlib.model.RobotModel.theta_input_weights` (eq. 5:
+``w1 = -1/0.0063``, ``w2 = 1/0.0065``), so each wheel contributes ``u`` to
+the theta line and the channel gain is ``g = b1T w1 + b2T w2`` (= 2).
+
+Timing convention
+-----------------
+At sample ``k`` the controller reads the measurement ``theta_k``, which
+reflects the inputs up to ``u_{k-D}`` (``D`` the plant's delay), computes
+``u_k`` and sends it; ``u_k`` first moves ``theta_{k+D}``. On the model::
+
+    theta_{k+1} = a1 theta_k + a2 theta_{k-1} + b1 u1_{k+1-D} + b2 u2_{k+1-D}
+
+so the loop sees ``g z^-(D-2) / ((z - 1)(z - p))`` (``z^-6`` for ``D = 8``).
+The paper's ``z^-7`` of eq. (6) is this loop with one more sample of delay
+(``D = 9``, e.g. a sample of computation or transmission).
+
+What the controller is fed (``theta_fed``), by ``scheme``:
+
+``"none"``
+    the measurement ``theta_k``.
+``"predictor"`` (Fig. 8)
+    the recursive prediction of section 5 (the theta line of eq. 4, which is
+    :meth:`RobotModel.predict`'s recursion): it starts from the *measured*
+    ``theta_k, theta_{k-1}`` and runs ``horizon`` steps with the inputs
+    already sent, ``theta^_{k+j} = a1 theta^_{k+j-1} + a2 theta^_{k+j-2} +
+    g u_{k+j-Dm}``. The inputs sent but not yet seen are ``u_{k-Dm+1} ..
+    u_{k-1}``, so the full horizon is ``Dm - 1`` (predicting ``theta_{k+Dm-1}``,
+    "until the present input has been used"); ``horizon = Dm`` is allowed and
+    holds the last input ``u_{k-1}`` in place of the unknown ``u_k``; 0 is no
+    prediction. Because the recursion is linear, it is computed in closed
+    form, ``alpha theta_k + beta theta_{k-1} + sum_i c_i u_{k-i}``, with the
+    coefficients of :func:`predictor_coefficients` (identical to the
+    recursion, and vectorised over cases). *Note on Fig. 8:* the paper feeds
+    ``theta(k+d)`` with its ``d = 8`` on a ``z^-7`` channel, that is ``D = d + 1``
+    here: its ``x(k+d)`` is our full horizon ``D - 1``.
+``"smith"``
+    ``theta_k + m_k - md_k``: ``m`` is the model's theta line driven by
+    ``u_{k-(Dm-h)}`` (the delay the horizon ``h`` removes taken out) and
+    ``md`` the same line driven by ``u_{k-Dm}``, both started at rest.
+    With a perfect model and no disturbance both compensators feed
+    ``theta_{k+h}`` exactly, so their set-point responses coincide; they
+    differ in what a disturbance does (see :func:`paperlib.orientation.runners.closed_loop`).
+
+The PI is in velocity form, ``du_k = Kp (e_k - e_{k-1}) + Ki e_k`` with
+``e_k = r_k - theta_fed_k`` (``Ki`` per sample: the positional form is
+``Kp e_k + Ki sum e``), and ``u_k = sat(u_{k-1} + du_k)``. Saturating the
+*accumulated* output is the anti-windup: the integral cannot run beyond the
+limits, so the controller leaves the limit as soon as ``du`` changes sign.
+The limits are the 128-level command range ``[COMMAND_MIN, COMMAND_MAX]``
+expressed in ``u`` (:func:`command_limits_u`). Before sample 0 the loop is at
+rest: ``u_{-1} = 0``, ``e_{-1} = 0``, ``theta_{-1} = theta_0``.
+
+One implementation of the law, :class:`LoopController`, works on arrays of
+cases; :func:`paperlib.orientation.runners.closed_loop` runs it with ``N = 1`` against a
+plant object and :func:`paperlib.orientation.runners.simulate_cases` with ``N`` cases at
+once. The plants and the runners live in :mod:`paperlib.orientation.runners`, so this
+module depends on the model alone.
+"""
+
+import math
+
+import numpy as np
+
+from .. import paper
+
+__all__ = ["SCHEMES", "InputHistory", "LoopController", "channel_terms", "command_limits_u",
+           "default_horizon", "make_controller", "pi_velocity_step", "predictor_coefficients"]
+
+#: Controller schemes accepted by :class:`LoopController`.
+SCHEMES = ("none", "predictor", "smith")
+
+
+def command_limits_u(weights, command_min=paper.COMMAND_MIN, command_max=paper.COMMAND_MAX):
+    """The range of ``u`` that keeps both ``u1 = w1 u`` and ``u2 = w2 u`` within the limits.
+
+    Parameters
+    ----------
+    weights : tuple of float
+        ``(w1, w2)`` [command units per unit of u], non-zero.
+    command_min, command_max : float
+        Command limits [command units] (default the 128 levels ``-64..63``).
+
+    Returns
+    -------
+    tuple of float
+        ``(u_min, u_max)``; with eq. (5), about ``(-0.397, 0.403)``.
+    """
+    if command_min >= command_max:
+        raise ValueError(f"command_min ({command_min}) must be below command_max "
+                         f"({command_max}).")
+    lo, hi = -math.inf, math.inf
+    for w in weights:
+        if w == 0 or not np.isfinite(w):
+            raise ValueError(f"input weights must be finite and non-zero, got {weights}.")
+        a, b = sorted((command_min / w, command_max / w))
+        lo, hi = max(lo, a), min(hi, b)
+    return float(lo), float(hi)
+
+
+def default_horizon(scheme, delay, horizon=None):
+    """The horizon rule, per case: ``Dm - 1`` for a compensated loop, 0 for the PI alone.
+
+    Parameters
+    ----------
+    scheme : str or array_like of str
+        ``"none"``, ``"predictor"`` or ``"smith"``.
+    delay : int or array_like of int
+        The controller model's delay ``Dm`` [samples].
+    horizon : array_like, optional
+        Horizons chosen by the caller [samples]; where finite they are kept
+        (except for ``"none"``, which compensates nothing).
+
+    Returns
+    -------
+    numpy.ndarray of int
+    """
+    scheme, delay = np.broadcast_arrays(np.asarray(scheme, dtype=object),
+                                        np.asarray(delay, dtype=float))
+    chosen = delay - 1
+    if horizon is not None:
+        given = np.broadcast_to(np.asarray(horizon, dtype=float), chosen.shape)
+        chosen = np.where(np.isfinite(given), given, chosen)
+    return np.where(scheme == "none", 0, chosen).astype(int)
+
+
+def _per_case(values, n):
+    """``values`` as a float array of shape ``(n,)`` (broadcast, read-only when it is a scalar).
+
+    The batch runners call this every sample with an array that already has
+    that shape; it is returned as it is (``numpy.broadcast_to`` costs more than
+    the arithmetic of a sample).
+    """
+    if type(values) is np.ndarray and values.shape == (n,) and values.dtype == np.float64:
+        return values
+    return np.broadcast_to(np.asarray(values, dtype=float), (n,))
+
+
+def pi_velocity_step(e, e_prev, u_prev, kp, ki, u_min=-np.inf, u_max=np.inf):
+    """One sample of the velocity-form PI with saturation (arrays of cases).
+
+    ``u_k = clip(u_{k-1} + Kp (e_k - e_{k-1}) + Ki e_k, u_min, u_max)``.
+
+    Parameters
+    ----------
+    e, e_prev : array_like
+        Error now and one sample ago [rad].
+    u_prev : array_like
+        The previous (saturated) output [u].
+    kp : array_like
+        Proportional gain [u per rad].
+    ki : array_like
+        Integral gain per sample [u per rad per sample].
+    u_min, u_max : array_like
+        Limits of ``u``.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``u_k``.
+    """
+    return np.minimum(np.maximum(u_prev + kp * (e - e_prev) + ki * e, u_min), u_max)
+
+
+class InputHistory:
+    """Ring buffer of the last ``capacity`` input vectors (one column per case).
+
+    Stored twice (rows ``p`` and ``p + capacity``) so the latest ``L`` inputs
+    are always one contiguous block (:meth:`window`), without copying.
+    Before the first :meth:`push` every stored input is 0 (at rest).
+
+    Parameters
+    ----------
+    capacity : int
+        Largest lag that will be asked for.
+    width : int
+        Number of cases (columns).
+    """
+
+    def __init__(self, capacity, width):
+        self.capacity = max(int(capacity), 1)
+        self._buffer = np.zeros((2 * self.capacity, int(width)))
+        self._flat = self._buffer.reshape(-1)
+        self._width = int(width)
+        self._position = 0
+        self._columns = np.arange(int(width))
+
+    def push(self, values):
+        """Store the newest input of every case."""
+        p = self._position
+        self._buffer[p] = values
+        self._buffer[p + self.capacity] = values
+        self._position = (p + 1) % self.capacity
+
+    def lag(self, i):
+        """Input ``i`` pushes ago (``i = 1`` is the newest), every case; ``i`` int or per case."""
+        rows = self._position - np.asarray(i) + self.capacity
+        if np.ndim(rows) == 0:
+            return self._buffer[int(rows)]
+        # flat indices: one take is cheaper than 2-D fancy indexing
+        return self._flat.take(rows * self._width + self._columns)
+
+    def window(self, length):
+        """The last ``length`` inputs, oldest first: shape ``(length, width)`` (a view)."""
+        start = self._position - length + self.capacity
+        return self._buffer[start:start + length]
+
+
+def predictor_coefficients(a1, a2, gain, delay, horizon):
+    """Closed form of the recursive predictor of section 5 (theta line), per case.
+
+    The ``horizon``-step prediction from ``theta_k, theta_{k-1}`` and the past
+    inputs equals ``alpha theta_k + beta theta_{k-1} + sum_i c[:, i-1] u_{k-i}``.
+    The coefficients are obtained by running the recursion on the
+    coefficient vectors themselves (a loop over the steps, arrays over cases);
+    a step that would need ``u_k`` or later uses ``u_{k-1}`` (last input held).
+
+    Parameters
+    ----------
+    a1, a2 : array_like
+        Theta-line autoregressive coefficients of the predictor's model.
+    gain : array_like
+        Channel gain ``g`` of the model [rad per u].
+    delay : array_like of int
+        The model's delay ``Dm`` [samples], >= 1.
+    horizon : array_like of int
+        Steps of prediction, ``0 .. Dm``.
+
+    Returns
+    -------
+    alpha, beta : numpy.ndarray
+        Shape ``(N,)``.
+    c : numpy.ndarray
+        Shape ``(N, L)`` with ``L = max(1, max(delay))``; ``c[:, i-1]`` multiplies ``u_{k-i}``.
+    """
+    a1, a2, gain, delay, horizon = np.broadcast_arrays(
+        *(np.atleast_1d(np.asarray(v, dtype=float)) for v in (a1, a2, gain, delay, horizon)))
+    delay = delay.astype(int)
+    horizon = horizon.astype(int)
+    if (delay < 1).any() or (horizon < 0).any() or (horizon > delay).any():
+        raise ValueError("predictor horizon must lie in 0..delay and the delay be >= 1; "
+                         f"got delays {np.unique(delay)} and horizons {np.unique(horizon)}.")
+    n = a1.size
+    length = max(1, int(delay.max()))
+    # coefficient vector layout: [theta_k, theta_{k-1}, u_{k-1}, ..., u_{k-L}]
+    prev2 = np.zeros((n, 2 + length))
+    prev1 = np.zeros((n, 2 + length))
+    prev1[:, 0] = 1.0                     # "theta_{k+0}" = theta_k
+    prev2[:, 1] = 1.0                     # "theta_{k-1}"
+    final = prev1.copy()
+    rows = np.arange(n)
+    for j in range(1, int(horizon.max()) + 1):
+        new = a1[:, None] * prev1 + a2[:, None] * prev2
+        lag = np.maximum(delay - j, 1)    # u_{k+j-Dm}, held at u_{k-1} when not yet known
+        new[rows, 1 + lag] += gain
+        prev2, prev1 = prev1, new
+        done = horizon == j
+        final[done] = new[done]
+    return final[:, 0], final[:, 1], final[:, 2:]
+
+
+def _as_cases(n, **values):
+    """Broadcast scalars or arrays to shape (n,), float."""
+    return {k: np.broadcast_to(np.asarray(v, dtype=float), (n,)).copy() for k, v in values.items()}
+
+
+class LoopController:
+    """The control law (PI + optional predictor or Smith predictor) for N cases at once.
+
+    Call :meth:`update` once per sample with the set-point and the
+    measurement of every case; it returns ``u`` and ``theta_fed``. See the
+    module docstring for the timing and the three schemes.
+
+    Parameters
+    ----------
+    kp : array_like
+        Proportional gain [u per rad].
+    ki : array_like
+        Integral gain per sample [u per rad per sample].
+    scheme : str or array_like of str
+        ``"none"``, ``"predictor"`` or ``"smith"`` (per case).
+    horizon : array_like of int, optional
+        Steps compensated: ``0..Dm`` for the predictor, ``0..Dm-1`` for the
+        Smith predictor; default ``Dm - 1``. Ignored for ``"none"``.
+    a1, a2 : array_like
+        Theta-line coefficients of the controller's model.
+    gain : array_like
+        Channel gain of the controller's model, ``b1T w1 + b2T w2`` [rad per u].
+    delay : array_like of int
+        Delay of the controller's model ``Dm`` [samples].
+    u_min, u_max : array_like
+        Saturation of ``u`` (:func:`command_limits_u`).
+    n_cases : int, optional
+        Number of cases; default the broadcast size of the arguments.
+    """
+
+    def __init__(self, kp, ki, scheme="none", horizon=None, *, a1, a2, gain, delay,
+                 u_min=-np.inf, u_max=np.inf, n_cases=None):
+        scheme_arr = np.atleast_1d(np.asarray(scheme, dtype=object))
+        sizes = [np.size(v) for v in (kp, ki, a1, a2, gain, delay, u_min, u_max)]
+        sizes += [scheme_arr.size] + ([np.size(horizon)] if horizon is not None else [])
+        n = int(n_cases) if n_cases is not None else max(sizes)
+        bad = sorted({str(s) for s in scheme_arr} - set(SCHEMES))
+        if bad:
+            raise ValueError(f"unknown scheme(s) {bad}; use one of {list(SCHEMES)}.")
+        p = _as_cases(n, kp=kp, ki=ki, a1=a1, a2=a2, gain=gain, delay=delay,
+                      u_min=u_min, u_max=u_max)
+        if not all(np.isfinite(p[k]).all() for k in ("kp", "ki", "a1", "a2", "gain", "delay")):
+            raise ValueError("controller gains and model terms must be finite.")
+        if (p["delay"] != np.round(p["delay"])).any() or (p["delay"] < 1).any():
+            raise ValueError("the controller model's delay must be a whole number of samples "
+                             ">= 1.")
+        if (p["u_min"] >= p["u_max"]).any():
+            raise ValueError("u_min must be below u_max.")
+        scheme_arr = np.broadcast_to(scheme_arr, (n,)).astype(str)
+        delay = p["delay"].astype(int)
+        if horizon is not None:
+            horizon = np.broadcast_to(np.asarray(horizon, dtype=float), (n,))
+            if (horizon != np.round(horizon)).any():
+                raise ValueError("horizon must be a whole number of samples.")
+        horizon = default_horizon(scheme_arr, delay, horizon)
+        is_pred = scheme_arr == "predictor"
+        is_smith = scheme_arr == "smith"
+        if (horizon < 0).any() or (horizon[is_pred] > delay[is_pred]).any():
+            raise ValueError("predictor horizon must lie in 0..Dm (Dm - 1 is the full "
+                             "prediction; Dm holds the last input).")
+        if (horizon[is_smith] > delay[is_smith] - 1).any():
+            raise ValueError("Smith predictor horizon must lie in 0..Dm-1: removing all Dm "
+                             "samples would need the input being computed.")
+        self.n_cases = n
+        self.scheme = scheme_arr
+        self.horizon = horizon
+        self.delay = delay
+        self.kp, self.ki = p["kp"], p["ki"]
+        self.u_min, self.u_max = p["u_min"], p["u_max"]
+        self.a1, self.a2, self.gain = p["a1"], p["a2"], p["gain"]
+        # predictor in closed form; "none" and "smith" cases get alpha = 1, the rest 0
+        self._is_pred = is_pred
+        self._all_pred = bool(is_pred.all())
+        self._use_predictor = bool(is_pred.any())
+        self._use_smith = bool(is_smith.any())
+        if self._use_predictor:
+            alpha, beta, c = predictor_coefficients(self.a1, self.a2, self.gain, delay,
+                                                    np.where(is_pred, horizon, 0))
+            self._alpha, self._beta = alpha, beta
+            self._c_window = np.ascontiguousarray(c[:, ::-1].T)   # oldest lag first
+        # Smith: the model line driven by u_{k-(Dm-h)} (m) and by u_{k-Dm} (md)
+        self._smith_gain = np.where(is_smith, self.gain, 0.0)
+        self._smith_fast_lag = np.where(is_smith, delay - horizon, 1)
+        self._smith_slow_lag = np.where(is_smith, delay, 1)
+        self._capacity = max(1, int(delay.max()))
+        self.reset()
+
+    def reset(self):
+        """Back to rest: no past inputs, zero errors, Smith model at rest."""
+        n = self.n_cases
+        self.k = 0
+        self._history = InputHistory(self._capacity, n)
+        self._u_prev = np.zeros(n)
+        self._e_prev = np.zeros(n)
+        self._theta_prev = None
+        self._m = np.zeros((2, n))       # m_{k-1}, m_{k-2}
+        self._md = np.zeros((2, n))
+
+    def feedback(self, measurement):
+        """The signal the PI acts on at this sample (call once per sample, before the PI)."""
+        theta = _per_case(measurement, self.n_cases)
+        theta_prev = theta if self._theta_prev is None else self._theta_prev
+        if self._use_predictor:
+            length = self._c_window.shape[0]
+            fed = self._alpha * theta + self._beta * theta_prev + np.einsum(
+                "ij,ij->j", self._c_window, self._history.window(length))
+            if not self._all_pred:
+                fed = np.where(self._is_pred, fed, theta)
+        else:
+            fed = theta.copy()
+        if self._use_smith:
+            m = (self.a1 * self._m[0] + self.a2 * self._m[1]
+                 + self._smith_gain * self._history.lag(self._smith_fast_lag))
+            md = (self.a1 * self._md[0] + self.a2 * self._md[1]
+                  + self._smith_gain * self._history.lag(self._smith_slow_lag))
+            self._m = np.stack([m, self._m[0]])
+            self._md = np.stack([md, self._md[0]])
+            fed = fed + (m - md)
+        self._theta_prev = theta.copy()
+        return fed
+
+    def update(self, setpoint, measurement):
+        """One sample: read ``theta_k``, return ``(u_k, theta_fed_k)`` for every case.
+
+        Parameters
+        ----------
+        setpoint : array_like
+            ``r_k`` [rad].
+        measurement : array_like
+            ``theta_k`` as measured [rad].
+
+        Returns
+        -------
+        u, theta_fed : numpy.ndarray
+            Shape ``(N,)``: the control signal [u] and the fed-back value [rad].
+        """
+        fed = self.feedback(measurement)
+        e = np.asarray(setpoint, dtype=float) - fed
+        u = pi_velocity_step(e, self._e_prev, self._u_prev, self.kp, self.ki,
+                             self.u_min, self.u_max)
+        self._history.push(u)
+        self._e_prev, self._u_prev = e, u
+        self.k += 1
+        return u, fed
+
+
+def channel_terms(model, weights=None):
+    """Theta-line terms of a model in ``u`` units: ``(a1, a2, gain, delay)``.
+
+    ``gain = b1T w1 + b2T w2`` with ``weights`` (default the model's own).
+    """
+    w1, w2 = model.theta_input_weights() if weights is None else weights
+    a1, a2, b1, b2 = model.coefficients["theta"]
+    return float(a1), float(a2), float(b1 * w1 + b2 * w2), int(model.delay)
+
+
+def make_controller(model, kp, ki, scheme="none", *, horizon=None, weights=None,
+                    command_limits=(paper.COMMAND_MIN, paper.COMMAND_MAX)):
+    """A one-case :class:`LoopController` from the controller's model.
+
+    Parameters
+    ----------
+    model : RobotModel
+        The model the predictor (or Smith predictor) uses; its delay is ``Dm``.
+    kp, ki : float
+        PI gains [u per rad], [u per rad per sample].
+    scheme : str
+        ``"none"``, ``"predictor"`` or ``"smith"``.
+    horizon : int, optional
+        Steps compensated (default ``Dm - 1``).
+    weights : tuple of float, optional
+        ``(w1, w2)``; default ``model.theta_input_weights()``.
+    command_limits : tuple of float or None
+        Command range the anti-windup enforces; None for no saturation.
+    """
+    weights = model.theta_input_weights() if weights is None else tuple(weights)
+    a1, a2, gain, delay = channel_terms(model, weights)
+    u_min, u_max = (-np.inf, np.inf) if command_limits is None \
+        else command_limits_u(weights, *command_limits)
+    return LoopController(kp, ki, scheme, horizon, a1=a1, a2=a2, gain=gain, delay=delay,
+                          u_min=u_min, u_max=u_max, n_cases=1)
+

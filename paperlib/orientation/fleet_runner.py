@@ -1,0 +1,250 @@
+"""Closed orientation loops on a :class:`paperlib.robot.fleet.RobotFleet`: many trials in lockstep.
+
+:func:`fleet_closed_loop` is :func:`paperlib.orientation.runners.closed_loop` on the
+VirtualRobot for ``N`` (loop, seed) trials at once: one robot of one
+:class:`~paperlib.robot.fleet.RobotFleet` per trial, one
+:class:`~paperlib.orientation.controller.LoopController` over every trial (its own
+``Kp``, ``Ki``, scheme and horizon each) and, for the trials of the
+``"observer"`` scheme, one :class:`~paperlib.prediction.observer.ThetaObserverBatch`.
+The fleet reproduces the single robot bit for bit (``tests/test_fleet.py``)
+and the controller and observer are elementwise over the trials, so trial
+``i`` is ``closed_loop(VirtualRobot(params, seed=seeds[i]), ...)`` with
+its own gains; ``tests/test_fleet_loops.py`` checks it, and says where the
+two part by a rounding error.
+
+Why: the robot's physics is 27 integration steps per control sample in
+Python; stepping it for one trial at a time costs about as much per sample
+as stepping a fleet of a few hundred with numpy.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from .. import paper
+from ..model import PAPER_MODEL, RobotModel
+from ..prediction.observer import ThetaObserverBatch
+from ..robot import RobotFleet
+from .controller import SCHEMES, LoopController, channel_terms, command_limits_u
+from .runners import _sample_at, _steps
+
+__all__ = ["ROBOT_SCHEMES", "FleetLoops", "fleet_closed_loop"]
+
+#: Schemes of the robot trials: the controller's and ``"observer"``, the predictor
+#: started from a :class:`paperlib.prediction.observer.ThetaObserverBatch` state.
+ROBOT_SCHEMES = (*SCHEMES, "observer")
+
+#: Columns of one trial's table, as :func:`paperlib.orientation.runners.closed_loop` returns them.
+_COLUMNS = ("t", "setpoint", "theta", "theta_fed", "u", "u1", "u2", "disturbance", "x", "y",
+            "theta_true")
+
+
+@dataclass(frozen=True)
+class FleetLoops:
+    """The trajectories of :func:`fleet_closed_loop`, one column per trial.
+
+    Attributes
+    ----------
+    cases : pandas.DataFrame
+        One row per trial: ``kp`` [u per rad], ``ki`` [u per rad per sample],
+        ``scheme``, ``horizon`` (the steps compensated, 0 for ``"none"``),
+        ``delay`` (the controller model's ``Dm`` [samples]) and ``seed``.
+    t : numpy.ndarray
+        Sample times [s], ``(n,)``.
+    setpoint : float
+        Heading set-point [rad].
+    weights : tuple of float
+        ``(w1, w2)`` [command units per u]: ``u1 = w1 u``, ``u2 = w2 u``.
+    theta, theta_fed, u, disturbance, x, y, theta_true : numpy.ndarray
+        ``(n, N)``: measured heading [rad], what the PI saw [rad], the control
+        signal [u], the torque on the robot [N m], measured position [px] and
+        the robot's actual heading [rad], as in :func:`paperlib.orientation.runners.closed_loop`.
+    """
+
+    cases: pd.DataFrame
+    t: np.ndarray
+    setpoint: float
+    weights: tuple
+    theta: np.ndarray
+    theta_fed: np.ndarray
+    u: np.ndarray
+    disturbance: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    theta_true: np.ndarray
+
+    def __len__(self):
+        return len(self.cases)
+
+    def frame(self, i):
+        """Trial ``i`` as the DataFrame :func:`paperlib.orientation.runners.closed_loop` returns.
+
+        Parameters
+        ----------
+        i : int
+            Position of the trial (row of ``cases``).
+
+        Returns
+        -------
+        pandas.DataFrame
+            Columns ``t, setpoint, theta, theta_fed, u, u1, u2, disturbance, x,
+            y, theta_true``; ``attrs`` hold ``kp, ki, scheme, horizon, delay``.
+        """
+        i = int(i)
+        if not 0 <= i < len(self):
+            raise ValueError(f"trial {i} does not exist; there are {len(self)} (0 .. "
+                             f"{len(self) - 1}).")
+        w1, w2 = self.weights
+        u = self.u[:, i]
+        df = pd.DataFrame(np.column_stack(
+            [self.t, np.full(self.t.size, self.setpoint), self.theta[:, i],
+             self.theta_fed[:, i], u, w1 * u, w2 * u, self.disturbance[:, i], self.x[:, i],
+             self.y[:, i], self.theta_true[:, i]]), columns=list(_COLUMNS))
+        case = self.cases.iloc[i]
+        df.attrs.update(kp=float(case["kp"]), ki=float(case["ki"]), scheme=str(case["scheme"]),
+                        horizon=int(case["horizon"]), delay=int(case["delay"]))
+        return df
+
+    def to_pandas(self):
+        """Every trial in one long table: ``case`` and the columns of :meth:`frame`."""
+        n, n_cases = self.u.shape
+        w1, w2 = self.weights
+        table = {"case": np.repeat(np.arange(n_cases), n), "t": np.tile(self.t, n_cases),
+                 "setpoint": float(self.setpoint)}
+        for name in _COLUMNS[2:]:
+            values = {"u1": w1 * self.u, "u2": w2 * self.u}.get(name)
+            values = getattr(self, name) if values is None else values
+            table[name] = values.T.reshape(-1)
+        return pd.DataFrame(table)
+
+
+def fleet_closed_loop(kp, ki, scheme="none", *, horizon=None, seeds=0, params=None,
+                      model=PAPER_MODEL, setpoint=paper.STEP_SETPOINT_RAD,
+                      duration=paper.STEP_DURATION_S, disturbance=0.0, disturbance_time=None,
+                      command_limits=(paper.COMMAND_MIN, paper.COMMAND_MAX),
+                      measurement_std=None, process_std=0.002):
+    """Orientation loops on the VirtualRobot, ``N`` trials at once on a :class:`RobotFleet`.
+
+    Every argument given per trial broadcasts to one size ``N``; trial ``i``
+    equals :func:`paperlib.orientation.runners.closed_loop` on
+    ``VirtualRobot(params, seed=seeds[i])`` with its own ``kp[i]``, ``ki[i]``,
+    ``scheme[i]``, ``horizon[i]`` and disturbance (an ``"observer"`` trial:
+    ``closed_loop(..., "predictor", observer=ThetaObserver(model,
+    measurement_std, process_std))``).
+
+    Parameters
+    ----------
+    kp, ki : float or array_like
+        PI gains [u per rad] and [u per rad per sample], per trial.
+    scheme : str or array_like of str
+        ``"none"``, ``"predictor"``, ``"smith"`` or ``"observer"``, per trial.
+    horizon : array_like, optional
+        Steps compensated per trial [samples] (NaN or None: ``Dm - 1``; ignored
+        for ``"none"``): ``0..Dm`` for the predictor and the observer,
+        ``0..Dm-1`` for the Smith predictor.
+    seeds : int or array_like of int
+        Camera-noise seed of each trial's robot.
+    params : paperlib.robot.RobotParams, optional
+        The robot of every trial (default ``DEFAULT_PARAMS``).
+    model : RobotModel
+        The controller's model (eq. 5 by default); its delay is ``Dm``.
+    setpoint : float
+        Heading set-point from sample 0 on [rad].
+    duration : float
+        Run length [s]; ``round(duration / dt)`` samples.
+    disturbance : float or array_like
+        Torque step on each robot [N m] from ``disturbance_time`` on.
+    disturbance_time : float or array_like, optional
+        Start of the torque [s], per trial; default half the duration.
+    command_limits : tuple or None
+        Command range of the anti-windup; None for an unsaturated PI.
+    measurement_std : float, optional
+        Camera noise the observer assumes [rad]; default the robot's ``heading_noise_rad``.
+    process_std : float
+        Unknown push per sample the observer assumes [rad].
+
+    Returns
+    -------
+    FleetLoops
+        The trajectories; :meth:`FleetLoops.frame` gives trial ``i`` as the
+        :func:`paperlib.orientation.runners.closed_loop` DataFrame.
+    """
+    if not isinstance(model, RobotModel):
+        raise ValueError(f"model must be a RobotModel, got {type(model).__name__}.")
+    try:
+        kp, ki, scheme, horizon, seeds, disturbance, start = np.broadcast_arrays(
+            np.asarray(kp, dtype=float), np.asarray(ki, dtype=float),
+            np.asarray(scheme, dtype=object),
+            np.asarray(np.nan if horizon is None else horizon, dtype=float),
+            np.asarray(seeds), np.asarray(disturbance, dtype=float),
+            np.asarray(duration / 2 if disturbance_time is None else disturbance_time,
+                       dtype=float))
+    except ValueError as error:
+        raise ValueError("kp, ki, scheme, horizon, seeds and the disturbance must be scalars "
+                         f"or arrays of one length (one entry per trial): {error}") from None
+    kp, ki, scheme, horizon, seeds, disturbance, start = (
+        np.atleast_1d(v).ravel() for v in (kp, ki, scheme, horizon, seeds, disturbance, start))
+    n_trials = kp.size
+    bad = sorted({str(s) for s in scheme} - set(ROBOT_SCHEMES))
+    if bad:
+        raise ValueError(f"unknown scheme(s) {bad}; use some of {list(ROBOT_SCHEMES)}.")
+    if not np.isfinite(np.r_[kp, ki, setpoint, disturbance]).all():
+        raise ValueError("kp, ki, setpoint and the disturbances must be finite.")
+    if (seeds != np.round(seeds)).any():
+        raise ValueError(f"seeds must be whole numbers, got {seeds!r}.")
+    fleet = RobotFleet(n_trials, params, seeds=seeds.astype(int).tolist())
+    dt = float(fleet.dt)
+    n = _steps(duration, dt)
+    k_dist = np.array([_sample_at(float(s), duration, dt) for s in start])
+    scheme = scheme.astype(str)
+    is_obs = scheme == "observer"
+    delay = model.delay
+    obs = np.flatnonzero(is_obs)
+    obs_h = np.where(np.isfinite(horizon[obs]), horizon[obs], delay - 1)
+    if ((obs_h != np.round(obs_h)) | (obs_h < 0) | (obs_h > delay)).any():
+        raise ValueError(f"observer horizon must be a whole number of samples in 0..Dm "
+                         f"(0..{delay}), got {np.unique(obs_h)}.")
+    obs_h = obs_h.astype(int)
+    # the controller's horizon: Dm - 1 where not given; an observer trial's PI is fed
+    # the observer's prediction and compensates nothing itself
+    horizon = np.where(is_obs | (scheme == "none"), 0,
+                       np.where(np.isfinite(horizon), horizon, delay - 1))
+    weights = model.theta_input_weights()
+    w1, w2 = weights
+    a1, a2, gain, _ = channel_terms(model, weights)
+    u_min, u_max = (-np.inf, np.inf) if command_limits is None \
+        else command_limits_u(weights, *command_limits)
+    controller = LoopController(kp, ki, np.where(is_obs, "none", scheme), horizon, a1=a1, a2=a2,
+                                gain=gain, delay=delay, u_min=u_min, u_max=u_max,
+                                n_cases=n_trials)
+    observer = None
+    if obs.size:
+        std = fleet.params.heading_noise_rad if measurement_std is None else measurement_std
+        observer = ThetaObserverBatch(model, obs.size, std, process_std)
+    pose = np.empty((n, n_trials, 3))
+    fed_rec, u_rec, true_rec = (np.empty((n, n_trials)) for _ in range(3))
+    torque_rec = np.where(np.arange(n)[:, None] >= k_dist[None, :], disturbance, 0.0)
+    measurement = fleet.reset()
+    with np.errstate(over="ignore", invalid="ignore"):     # an unstable loop may diverge
+        for k in range(n):
+            pose[k] = measurement
+            theta = measurement[:, 2]
+            if observer is not None:
+                observer.update(theta[obs])
+                theta = theta.copy()
+                theta[obs] = observer.predict(obs_h)
+            u, fed_rec[k] = controller.update(setpoint, theta)
+            if observer is not None:
+                observer.push(u[obs])
+            u_rec[k] = u
+            true_rec[k] = fleet.true_values()[:, 2]
+            if k == n - 1:
+                break
+            measurement = fleet.step_values(w1 * u, w2 * u, torque_rec[k])
+    cases = pd.DataFrame({"kp": kp, "ki": ki, "scheme": scheme,
+                          "horizon": np.where(is_obs, 0, controller.horizon),
+                          "delay": controller.delay, "seed": seeds.astype(int)})
+    cases.loc[is_obs, "horizon"] = obs_h
+    return FleetLoops(cases, np.arange(n) * dt, float(setpoint), weights, pose[:, :, 2],
+                      fed_rec, u_rec, torque_rec, pose[:, :, 0], pose[:, :, 1], true_rec)

@@ -1,0 +1,402 @@
+"""Metrics of closed-loop responses: step and disturbance metrics, IAE, steady offset,
+command variance.
+
+Every function takes the responses as arrays (one column per case) and its
+thresholds as arguments (``band`` for settling, ``start`` for the window of a
+steady offset), in the manner of ``control.step_info(..., SettlingTimeThreshold=...)``.
+"""
+
+import numpy as np
+import pandas as pd
+
+__all__ = ["SETTLING_BAND", "command_variance", "disturbance_metrics", "iae", "median_spread",
+           "setpoint_crossings", "steady_offset", "step_metrics", "step_metrics_batch"]
+
+#: Default settling band of the metrics (fraction of the step); every function takes ``band``.
+SETTLING_BAND = 0.05
+
+
+#: Elements per block of :func:`step_metrics_batch` (samples x cases).
+_METRICS_BLOCK = 2 ** 18
+
+
+def _crossing_time(t, y, level):
+    """First time ``y`` (n, N) reaches ``level``, linearly interpolated; NaN if never."""
+    above = y >= level
+    i = np.argmax(above, axis=0)
+    cols = np.arange(y.shape[1])
+    reached = above[i, cols]
+    i0 = np.maximum(i - 1, 0)
+    y0, y1 = y[i0, cols], y[i, cols]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        frac = np.where((i > 0) & (y1 != y0), (level - y0) / (y1 - y0), 0.0)
+    time = np.where(i > 0, t[i0] + frac * (t[i] - t[i0]), t[i])
+    return np.where(reached, time, np.nan)
+
+
+def step_metrics_batch(t, y, setpoint, end=None, *, band=SETTLING_BAND):
+    """Step-response metrics of many responses at once.
+
+    Parameters
+    ----------
+    t : array_like
+        Sample times [s], shape ``(n,)``, uniform.
+    y : array_like
+        Responses, shape ``(n, N)`` (one column per case) [rad].
+    setpoint : float or array_like
+        Final value aimed at [rad], scalar or ``(N,)``.
+    end : float or array_like, optional
+        Use only the samples with ``t < end`` [s] (per case), e.g. up to a
+        disturbance; default all.
+    band : float
+        Settling band, a fraction of the step (0.05: 5 %).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per case: ``rise_time`` [s] (10 % to 90 % of the step, linearly
+        interpolated; NaN if 90 % is never reached), ``settling_time`` [s]
+        (from t[0] until the response stays within ``band`` of the step; ``inf``
+        if it is outside the band at the last sample used), ``overshoot`` [%
+        of the step, 0 if none], ``iae`` [rad s] (``sum |r - y| dt``), and
+        ``final_error`` [rad] at the last sample used. A response with NaN or
+        inf gets NaN rise time, overshoot and final error and ``inf`` settling
+        time and IAE. The step is measured from ``y[0]``.
+    """
+    t, y = _columns(t, y)
+    dt = float(np.median(np.diff(t)))
+    if not dt > 0:
+        raise ValueError("t must increase.")
+    band = _check_band(band)
+    n, n_cases = y.shape
+    setpoint = np.broadcast_to(np.asarray(setpoint, dtype=float), (n_cases,))
+    end = np.broadcast_to(np.asarray(np.inf if end is None else end, dtype=float), (n_cases,))
+    # blocks of cases keep the (n, block) temporaries in cache
+    block = max(1, _METRICS_BLOCK // n)
+    if n_cases > block:
+        return pd.concat([_step_metrics_block(t, y[:, i:i + block], setpoint[i:i + block],
+                                              end[i:i + block], dt, band)
+                          for i in range(0, n_cases, block)], ignore_index=True)
+    return _step_metrics_block(t, y, setpoint, end, dt, band)
+
+
+def _step_metrics_block(t, y, setpoint, end, dt, band):
+    """:func:`step_metrics_batch` on one block of cases."""
+    n, n_cases = y.shape
+    count = np.searchsorted(t, end, side="left")                 # samples with t < end
+    if (count < 2).any():
+        raise ValueError("end leaves fewer than two samples for a case; give a later end.")
+    cols = np.arange(n_cases)
+    last_used = count - 1
+    start = y[0]
+    amplitude = setpoint - start
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+        # every array below is (n, N): few passes over them, as this runs on 10^4 cases
+        yn = (y - start) / np.where(amplitude == 0, 1.0, amplitude)
+        truncated = count < n
+        good = np.isfinite(yn)
+        if truncated.any():
+            rows = np.arange(n)[:, None] >= count[None, :]
+            good[rows] = True
+            yn[rows] = -np.inf                                  # never above, never counted
+        finite = good.all(axis=0)
+        if (finite & (amplitude == 0)).any():
+            raise ValueError("the set-point equals the initial value: there is no step to "
+                             "measure.")
+        rise = _crossing_time(t, yn, 0.9) - _crossing_time(t, yn, 0.1)
+        err = np.abs(yn - 1.0)
+        outside = err > band
+        if truncated.any():
+            outside[rows] = False
+        last = n - 1 - np.argmax(outside[::-1], axis=0)          # last sample outside the band
+        ever = outside[last, cols]
+        nxt = np.minimum(last + 1, n - 1)
+        e0, e1 = err[last, cols], err[nxt, cols]
+        frac = np.clip((e0 - band) / (e0 - e1), 0.0, 1.0)
+        settling = np.where(ever, t[last] + frac * (t[nxt] - t[last]), t[0])
+        settling = np.where(outside[last_used, cols], np.inf, settling)
+        overshoot = np.maximum(yn.max(axis=0) - 1.0, 0.0) * 100.0
+        if truncated.any():
+            err[rows] = 0.0
+        iae = err.sum(axis=0) * np.abs(amplitude) * dt
+        final = np.abs(setpoint - y[last_used, cols])
+    return pd.DataFrame({
+        "rise_time": np.where(finite, rise, np.nan),
+        "settling_time": np.where(finite, settling, np.inf),
+        "overshoot": np.where(finite, overshoot, np.nan),
+        "iae": np.where(finite, iae, np.inf),
+        "final_error": np.where(finite, final, np.nan),
+    })
+
+
+def step_metrics(t, y=None, setpoint=None, *, band=SETTLING_BAND):
+    """Step-response metrics of one response (see :func:`step_metrics_batch`).
+
+    Parameters
+    ----------
+    t : array_like or pandas.DataFrame
+        Sample times [s]; or a :func:`paperlib.orientation.closed_loop` result (then ``y`` names
+        the column to use, default ``"theta"``, and the set-point is its own).
+    y : array_like or str
+        Response [rad] (or a column name, with a DataFrame).
+    setpoint : float
+        Final value aimed at [rad].
+    band : float
+        Settling band, a fraction of the step.
+
+    Returns
+    -------
+    pandas.Series
+        ``rise_time, settling_time, overshoot, iae, final_error``.
+    """
+    if isinstance(t, pd.DataFrame):
+        frame = t
+        column = "theta" if y is None else y
+        if column not in frame.columns:
+            raise ValueError(f"the DataFrame has no column {column!r}; use 'theta' or "
+                             "'theta_true'.")
+        t, y, setpoint = frame["t"], frame[column], frame["setpoint"].iloc[-1]
+    if y is None or setpoint is None:
+        raise ValueError("give t, y and setpoint, or one closed_loop DataFrame.")
+    y = np.asarray(y, dtype=float)
+    if y.ndim != 1:
+        raise ValueError(f"y must be 1-D for step_metrics; use step_metrics_batch for {y.shape}.")
+    return step_metrics_batch(t, y[:, None], float(setpoint), band=band).iloc[0]
+
+
+def disturbance_metrics(t, y, setpoint, start, *, band=SETTLING_BAND):
+    """How a loop rejects a disturbance that starts at ``start`` [s].
+
+    Parameters
+    ----------
+    t : array_like
+        Sample times [s], ``(n,)``.
+    y : array_like
+        Response [rad], ``(n,)`` or ``(n, N)``.
+    setpoint : float or array_like
+        Set-point [rad] (the disturbance should start after the loop settled).
+    start : float or array_like
+        Time the disturbance begins [s], scalar or one per case.
+    band : float
+        Recovery band, a fraction of ``|r|`` (0.05: 5 %).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per case: ``peak_deviation`` [rad] (largest ``|y - r|`` from
+        ``start`` on), ``recovery_time`` [s] (from ``start`` until ``y`` stays
+        within ``band`` of ``|r|``; ``inf`` if outside at the end, 0 if never
+        outside) and ``iae`` [rad s] from ``start`` on.
+    """
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if y.ndim == 1:
+        y = y[:, None]
+    if y.shape[0] != t.size or t.ndim != 1 or t.size < 2:
+        raise ValueError("y must have one row per time in t (and t at least two samples).")
+    n_cases = y.shape[1]
+    setpoint = np.broadcast_to(np.asarray(setpoint, dtype=float), (n_cases,))
+    start = np.broadcast_to(np.asarray(start, dtype=float), (n_cases,))
+    if not (np.isfinite(start).all() and (start <= t[-2]).all()):
+        raise ValueError(f"start must be a finite time before {t[-2]:.3f} s (at least two "
+                         "samples after it); start the disturbance earlier.")
+    after = t[:, None] >= start[None, :] - 1e-12
+    dev = np.where(after, np.abs(y - setpoint), 0.0)
+    band = _check_band(band) * np.maximum(np.abs(setpoint), 1e-12)
+    outside = after & (dev > band)
+    n = t.size
+    last = n - 1 - np.argmax(outside[::-1], axis=0)
+    recovery = np.where(outside.any(axis=0), t[np.minimum(last + 1, n - 1)] - start, 0.0)
+    recovery = np.where(outside[-1], np.inf, recovery)
+    dt = float(np.median(np.diff(t)))
+    return pd.DataFrame({"peak_deviation": dev.max(axis=0), "recovery_time": recovery,
+                         "iae": dev.sum(axis=0) * dt})
+
+
+def _check_band(band):
+    if not (np.isfinite(band) and 0 < band < 1):
+        raise ValueError(f"band must be a fraction of the step in (0, 1), e.g. 0.05 for 5 %, "
+                         f"got {band!r}.")
+    return float(band)
+
+
+def _columns(t, y):
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if y.ndim == 1:
+        y = y[:, None]
+    if t.ndim != 1 or y.ndim != 2 or y.shape[0] != t.size or t.size < 2:
+        raise ValueError(f"t must be 1-D with one time per row of y (at least two); got t "
+                         f"{t.shape}, y {y.shape}.")
+    return t, y
+
+
+def _window(t, start, end):
+    start = -np.inf if start is None else float(start)
+    end = np.inf if end is None else float(end)
+    rows = (t >= start - 1e-12) & (t < end)
+    if rows.sum() < 1:
+        raise ValueError(f"no sample lies in [{start}, {end}) s; give a window inside the run.")
+    return rows
+
+
+def iae(t, y, setpoint, start=None, end=None):
+    """Integral of the absolute error, ``sum |r - y| dt`` [rad s], per column.
+
+    Parameters
+    ----------
+    t : array_like
+        Sample times [s], ``(n,)``, uniform.
+    y : array_like
+        Responses [rad], ``(n,)`` or ``(n, N)``.
+    setpoint : float or array_like
+        Set-point [rad], scalar or ``(N,)``.
+    start, end : float, optional
+        Window ``start <= t < end`` [s]; default the whole run.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(N,)``.
+    """
+    t, y = _columns(t, y)
+    rows = _window(t, start, end)
+    dt = float(np.median(np.diff(t)))
+    return np.abs(np.asarray(setpoint, dtype=float) - y[rows]).sum(axis=0) * dt
+
+
+def steady_offset(t, y, setpoint, start, end=None):
+    """Mean error ``r - y`` over a late window ``start <= t < end`` [rad], per column.
+
+    A loop that settles returns to its set-point; quantised commands or a
+    constant load leave an offset this measures (signed: positive means the
+    response stays below the set-point).
+
+    Parameters
+    ----------
+    t, y, setpoint
+        As in :func:`iae`.
+    start : float
+        Start of the window [s] (after the transient).
+    end : float, optional
+        End of the window [s]; default the end of the run.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(N,)`` [rad].
+    """
+    t, y = _columns(t, y)
+    rows = _window(t, start, end)
+    return (np.asarray(setpoint, dtype=float) - y[rows]).mean(axis=0)
+
+
+def command_variance(t, u, start=None, end=None):
+    """Variance of the command over a window [u^2], per column.
+
+    With the camera noise in the loop, what the noise does to the actuators:
+    the variance of ``u`` about its mean over ``start <= t < end``.
+
+    Parameters
+    ----------
+    t : array_like
+        Sample times [s].
+    u : array_like
+        Commands [u], ``(n,)`` or ``(n, N)``.
+    start, end : float, optional
+        Window [s]; default the whole run.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(N,)``.
+    """
+    t, u = _columns(t, u)
+    rows = _window(t, start, end)
+    return u[rows].var(axis=0)
+
+
+def setpoint_crossings(t, y, setpoint, *, band=SETTLING_BAND, start=None, end=None):
+    """How often each response swings across its set-point: a count of oscillations.
+
+    A crossing is counted each time the error ``y - r`` goes from above
+    ``+band |r - y[0]|`` to below ``-band |r - y[0]|`` or back (hysteresis: noise
+    that wiggles inside the band counts nothing). The first arrival from the
+    initial value is not a crossing; the first overshoot beyond the band is.
+
+    Parameters
+    ----------
+    t : array_like
+        Sample times [s], ``(n,)``.
+    y : array_like
+        Responses [rad], ``(n,)`` or ``(n, N)``.
+    setpoint : float or array_like
+        Set-point [rad], scalar or ``(N,)``.
+    band : float
+        Half-width of the hysteresis, a fraction of the step (0.05: 5 %).
+    start, end : float, optional
+        Window ``start <= t < end`` [s] in which crossings are counted
+        (the side of the set-point is tracked from the first sample on).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(N,)`` whole numbers of crossings.
+    """
+    t, y = _columns(t, y)
+    band = _check_band(band)
+    rows = _window(t, start, end)
+    setpoint = np.broadcast_to(np.asarray(setpoint, dtype=float), (y.shape[1],))
+    width = band * np.abs(setpoint - y[0])
+    err = y - setpoint
+    side = np.where(err > width, 1, np.where(err < -width, -1, 0))
+    # hysteresis: carry the last side left outside the band forward over the samples inside it
+    # (a forward fill along time, vectorised over the cases)
+    index = np.where(side != 0, np.arange(len(t))[:, None], 0)
+    np.maximum.accumulate(index, axis=0, out=index)
+    held = np.take_along_axis(side, index, axis=0)
+    flips = (held[1:] * held[:-1] < 0) & rows[1:, None]
+    return flips.sum(axis=0)
+
+
+def median_spread(table, columns, by, *, spread="iqr"):
+    """Median of each metric over the runs of each group, with its spread.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        One row per run (e.g. per loop and camera seed).
+    columns : sequence of str
+        The metrics to summarise.
+    by : str or list of str
+        Column(s) that name a group (e.g. ``"label"``); groups keep their order.
+    spread : {"iqr", "range"}
+        ``"iqr"``: the 25 % and 75 % quantiles (``q25``, ``q75``); ``"range"``:
+        the smallest and largest value (``min``, ``max``). ``inf`` values
+        (a run that never settles) are kept.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Indexed by the groups, with columns ``(metric, statistic)``:
+        ``median`` and the two ends of the spread, and ``runs`` (the number
+        of runs of the group).
+    """
+    columns = list(columns)
+    missing = sorted((set(columns) | set(np.atleast_1d(by))) - set(table.columns))
+    if missing:
+        raise ValueError(f"table has no columns {missing}; give the per-run table of the "
+                         "trials (e.g. experiments.trial_metrics).")
+    if spread not in ("iqr", "range"):
+        raise ValueError(f"spread must be 'iqr' or 'range', got {spread!r}.")
+    groups = table.groupby(by, sort=False)[columns]
+    if spread == "iqr":
+        low, high = groups.quantile(0.25), groups.quantile(0.75)
+        names = ("q25", "q75")
+    else:
+        low, high = groups.min(), groups.max()
+        names = ("min", "max")
+    out = pd.concat({"median": groups.median(), names[0]: low, names[1]: high}, axis=1)
+    out = out.swaplevel(axis=1)[[(c, s) for c in columns for s in ("median", *names)]]
+    out[("runs", "")] = groups.size()
+    return out

@@ -1,0 +1,53 @@
+"""Position control beyond the paper: the go-to-goal law, its runs on the
+simulated robot, and the motion the animations draw.
+"""
+
+from .law import (
+    WaypointFollower,
+    WheelMap,
+    check_waypoints,
+    polar_law,
+    unicycle_go_to,
+    vortex_avoidance,
+    wrap_angle,
+)
+from .motion import heading_gaps, heading_step_gains, heading_step_motion
+from .runs import (
+    SCHEME_LABELS,
+    SCHEMES,
+    PathRuns,
+    cross_track,
+    delay_sweep,
+    follow_paths,
+    make_cases,
+    overlap_report,
+    path_metrics,
+    prediction_error,
+    swap_cases,
+    swap_waypoints,
+)
+
+__all__ = [
+    "PathRuns",
+    "SCHEMES",
+    "SCHEME_LABELS",
+    "WaypointFollower",
+    "WheelMap",
+    "check_waypoints",
+    "cross_track",
+    "delay_sweep",
+    "follow_paths",
+    "heading_gaps",
+    "heading_step_gains",
+    "heading_step_motion",
+    "make_cases",
+    "overlap_report",
+    "path_metrics",
+    "polar_law",
+    "prediction_error",
+    "swap_cases",
+    "swap_waypoints",
+    "unicycle_go_to",
+    "vortex_avoidance",
+    "wrap_angle",
+]

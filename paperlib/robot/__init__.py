@@ -1,0 +1,21 @@
+"""The simulated robot of section 2: its build parameters, one ``VirtualRobot``,
+and the fleet twin that steps many robots at once (a copy of the same physics,
+kept side by side for speed).
+"""
+
+from .fleet import RobotFleet, footprint_corners, footprints_overlap, pairwise_clearance
+from .params import DEFAULT_PARAMS, RobotParams, quantise_command
+from .virtual import POSE, VirtualRobot, set_step_constants
+
+__all__ = [
+    "DEFAULT_PARAMS",
+    "POSE",
+    "RobotFleet",
+    "RobotParams",
+    "VirtualRobot",
+    "footprint_corners",
+    "footprints_overlap",
+    "pairwise_clearance",
+    "quantise_command",
+    "set_step_constants",
+]

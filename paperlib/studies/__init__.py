@@ -1,0 +1,151 @@
+"""Studies on the simulated robot and sweeps of the linear model, one module per idea,
+by section of the paper.
+
+Section 3 (identification): :mod:`.identification` (the dead time against the
+camera noise, closed- against open-loop data, coefficient tables),
+:mod:`.sampling_time` (the rule of ref. [10] on fast-sampled records),
+:mod:`.camera_noise` (the perfect-camera record and the Monte Carlo of the
+estimators), :mod:`.robot_effects` (PRBS amplitude, walls, input lag) and
+:mod:`.stored` (the tables of the long studies in ``data/studies/``,
+``python -m paperlib.studies [--check]``).
+
+Section 6 (control): :mod:`.robot_trials` (orientation steps of the PI loops on the
+VirtualRobot) and :mod:`.compensation` (their metrics, Fig. 10).
+
+Beyond the paper: :mod:`.tuned_trials` (any controller model tuned by one rule and
+run on the VirtualRobot) and :mod:`.whatif` (sweeps of the linear model: stability
+maps, delay mismatch, estimator bias).
+"""
+
+from .camera_noise import (
+    FINE_SCALE,
+    STUDY_ESTIMATORS,
+    MonteCarlo,
+    camera_view,
+    derived_numbers,
+    estimator_monte_carlo,
+    noise_free_record,
+)
+from .compensation import compensator_parting, fig10_summary, trial_metrics
+from .identification import (
+    ESTIMATORS,
+    WALL_FREE_SCALE,
+    add_position_noise,
+    calibration_check,
+    compare_coefficients,
+    delay_noise_summary,
+    delay_vs_noise,
+    disturbance_torque,
+    excitation_study,
+    excitation_summary,
+    heading_loop,
+    open_closed_loop_study,
+    prbs_run,
+    speed_gain,
+    turn_gain,
+)
+from .robot_effects import (
+    LAG_VARIANTS,
+    amplitude_study,
+    considerations_summary,
+    input_lag_study,
+    walls_study,
+)
+from .robot_loops import FLEET_MIN_RUNS, best_settling, robot_gain_sweep, robot_trials
+from .sampling_time import fast_sampled_record, sampling_time_records, sampling_time_study
+from .stored import (
+    STUDIES,
+    check_studies,
+    load_studies,
+    main,
+    run_study,
+    stored_or_run,
+    write_studies,
+)
+from .tuned_trials import (
+    ROBOT_RULE,
+    SUMMARY_METRICS,
+    format_summary,
+    integrator_leak,
+    model_ratios,
+    seeds_lower,
+    trial_summary,
+    tune_and_trial,
+    tune_schemes,
+    with_theta_sum,
+)
+from .whatif import (
+    bias_summary,
+    delay_mismatch,
+    estimator_bias,
+    loop_response_and_poles,
+    prediction_noise_gain,
+    simulate_coloured,
+    stability_map,
+    what_if_summary,
+)
+
+__all__ = [
+    "ESTIMATORS",
+    "FINE_SCALE",
+    "FLEET_MIN_RUNS",
+    "LAG_VARIANTS",
+    "MonteCarlo",
+    "ROBOT_RULE",
+    "STUDIES",
+    "STUDY_ESTIMATORS",
+    "SUMMARY_METRICS",
+    "WALL_FREE_SCALE",
+    "add_position_noise",
+    "amplitude_study",
+    "best_settling",
+    "bias_summary",
+    "calibration_check",
+    "camera_view",
+    "check_studies",
+    "compare_coefficients",
+    "compensator_parting",
+    "considerations_summary",
+    "delay_mismatch",
+    "delay_noise_summary",
+    "delay_vs_noise",
+    "derived_numbers",
+    "disturbance_torque",
+    "estimator_bias",
+    "estimator_monte_carlo",
+    "excitation_study",
+    "excitation_summary",
+    "fast_sampled_record",
+    "fig10_summary",
+    "format_summary",
+    "heading_loop",
+    "input_lag_study",
+    "integrator_leak",
+    "load_studies",
+    "loop_response_and_poles",
+    "main",
+    "model_ratios",
+    "noise_free_record",
+    "open_closed_loop_study",
+    "prbs_run",
+    "prediction_noise_gain",
+    "robot_gain_sweep",
+    "robot_trials",
+    "run_study",
+    "sampling_time_records",
+    "sampling_time_study",
+    "seeds_lower",
+    "simulate_coloured",
+    "speed_gain",
+    "stability_map",
+    "stored_or_run",
+    "trial_metrics",
+    "trial_summary",
+    "tune_and_trial",
+    "tune_schemes",
+    "turn_gain",
+    "walls_study",
+    "what_if_summary",
+    "with_theta_sum",
+    "write_studies",
+]

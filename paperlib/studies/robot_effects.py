@@ -1,0 +1,230 @@
+"""Section 3.1 on the simulated robot: what the PRBS amplitude, the walls and the input lag do.
+
+Each study runs the robot with a perfect camera
+(:func:`~paperlib.studies.camera_noise.noise_free_record`) and, where the
+camera matters, sees the same motion through many camera records
+(:func:`~paperlib.studies.camera_noise.camera_view`):
+
+* :func:`amplitude_study` separates the nonlinearity from the noise bias at
+  several PRBS amplitudes (consideration 2 of section 3.1);
+* :func:`walls_study` measures what the collisions do (consideration 3);
+* :func:`input_lag_study` asks what smears the dead time over two samples
+  (the extra input lag the heading residuals ask for), by switching parts of
+  the robot off.
+
+:func:`considerations_summary` reduces the tables of the three considerations
+to what :func:`paperlib.figures.plot_considerations` draws.
+"""
+
+from dataclasses import fields
+
+import numpy as np
+import pandas as pd
+
+from ..identify import fit_arx_line, information_criteria
+from ..model import OUTPUTS
+from ..robot import DEFAULT_PARAMS
+from .camera_noise import (
+    STUDY_ESTIMATORS,
+    _methods,
+    _params,
+    _seeds,
+    camera_view,
+    noise_free_record,
+)
+from .identification import speed_gain, turn_gain
+
+__all__ = ["LAG_VARIANTS", "amplitude_study", "considerations_summary", "input_lag_study",
+           "walls_study"]
+
+
+def amplitude_study(amplitudes=(3.0, 10.0, 30.0), seeds=range(10), methods=("ls", "els", "pem"),
+                    n=1200, hold=3, params=None, record_seed=1, noise_free_methods=("ls",)):
+    """PRBS amplitude: the nonlinearity (noise-free, wall-free) against the noise bias.
+
+    For each amplitude the wall-free PRBS experiment is run once with a
+    perfect camera. Least squares on it (``method="noise-free"``) shows how
+    the best eq. (4) fit changes with the amplitude: that change is the
+    robot's nonlinearity (dry friction, ...), since there are neither noise
+    nor walls. Each seed then gives a camera record of the same motion,
+    fitted by every method: the difference from the noise-free fit is what
+    the camera noise does to that estimator at that amplitude.
+
+    The structure of eq. (4) does not describe the robot exactly, so there is
+    no single "true" value: each criterion has its own best fit of the
+    noise-free record. ``noise_free_methods`` adds those fits (e.g. ``"pem"``,
+    ``"oe"``) as ``method="noise-free-pem"`` and so on.
+
+    Parameters
+    ----------
+    amplitudes : iterable of float
+        PRBS levels [command units].
+    seeds : iterable of int
+        Camera-noise seeds.
+    methods : iterable of str
+        Estimators of the camera records (names from :data:`STUDY_ESTIMATORS`).
+    n, hold : int
+        Samples per record and PRBS bit length [samples].
+    params : RobotParams, optional
+    record_seed : int
+        PRBS seed.
+    noise_free_methods : iterable of str
+        Estimators of the noise-free record; ``"ls"`` is reported as
+        ``"noise-free"``, the others as ``"noise-free-<name>"``.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per amplitude, method and seed (seed -1 for the noise-free
+        fits): ``speed_gain`` [px/sample/unit], ``turn_gain``
+        [rad/sample/unit], ``x_a1``, ``theta_a1``.
+    """
+    seeds, methods = _seeds(seeds), _methods(methods)
+    reference_methods = _methods(noise_free_methods)
+    rows = []
+    for amplitude in amplitudes:
+        if not (np.isfinite(amplitude) and amplitude > 0):
+            raise ValueError(f"every amplitude must be > 0 command units, got {amplitude!r}.")
+        record = noise_free_record(params, seed=record_seed, n=n, amplitude=float(amplitude),
+                                   hold=hold, walls=False)
+        fits = [("noise-free" if m == "ls" else f"noise-free-{m}", -1, STUDY_ESTIMATORS[m](record))
+                for m in reference_methods]
+        for seed in seeds:
+            data = camera_view(record, seed, params)
+            fits += [(m, seed, STUDY_ESTIMATORS[m](data)) for m in methods]
+        for method, seed, model in fits:
+            c = model.coefficients
+            rows.append({"amplitude": float(amplitude), "method": method, "seed": seed,
+                         "speed_gain": speed_gain(c), "turn_gain": turn_gain(c),
+                         "x_a1": c.loc["a1", "x"], "theta_a1": c.loc["a1", "theta"]})
+    return pd.DataFrame(rows)
+
+
+def walls_study(seeds=range(10), methods=("els", "pem"), n=1200, amplitude=10.0, hold=3,
+                params=None):
+    """What the collisions do: the same PRBS with and without walls, per seed.
+
+    Each seed is its own PRBS experiment (``seed`` as in the shipped
+    generator), run through the robot's camera (its noise seeded by
+    ``seed``) once in the usual field and once in a field without reachable
+    walls. The shift of each coefficient, in standard errors of the fit
+    with walls, says whether the collisions matter.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per seed, method, line and coefficient: ``collisions``,
+        ``with_walls``, ``without``, ``stderr`` and ``shift`` (in standard errors).
+    """
+    seeds, methods = _seeds(seeds), _methods(methods)
+    rows = []
+    for seed in seeds:
+        walled = noise_free_record(params, seed=seed, n=n, amplitude=amplitude, hold=hold)
+        free = noise_free_record(params, seed=seed, n=n, amplitude=amplitude, hold=hold,
+                                 walls=False)
+        seen_walled, seen_free = camera_view(walled, seed, params), camera_view(free, seed, params)
+        for method in methods:
+            a, b = STUDY_ESTIMATORS[method](seen_walled), STUDY_ESTIMATORS[method](seen_free)
+            for line in OUTPUTS:
+                for name in a.coefficients.index:
+                    se = a.stderr.loc[name, line]
+                    rows.append({"seed": seed, "method": method, "line": line,
+                                 "coefficient": name, "collisions": walled.attrs["collisions"],
+                                 "with_walls": a.coefficients.loc[name, line],
+                                 "without": b.coefficients.loc[name, line], "stderr": se})
+    table = pd.DataFrame(rows)
+    table["shift"] = (table["with_walls"] - table["without"]) / table["stderr"]
+    return table
+
+
+
+#: Robots of :func:`input_lag_study`: the calibrated one and three with a cause switched off.
+LAG_VARIANTS = {
+    "the robot": {},
+    "no servo lag": {"servo_time_constant": 1e-4},
+    "camera in step with the control": {"frame_rate": 1.0 / DEFAULT_PARAMS.control_period},
+    "both": {"servo_time_constant": 1e-4, "frame_rate": 1.0 / DEFAULT_PARAMS.control_period},
+}
+
+
+def input_lag_study(variants=None, n=1200, seed=1, delay=8, params=None):
+    """How much of the heading's answer to ``u_{k-d}`` arrives one sample later, and why.
+
+    For each robot the PRBS experiment is run with a perfect camera
+    (:func:`noise_free_record`, no walls) and the theta line is fitted by
+    least squares twice (:func:`paperlib.identify.fit_arx_line`, ``na = 2``):
+    with one input lag (eq. 4) and with ``u_{k-d-1}`` added.
+
+    Parameters
+    ----------
+    variants : mapping of str to dict, optional
+        Name -> changes of :class:`paperlib.robot.RobotParams` (default
+        :data:`LAG_VARIANTS`).
+    n, seed, delay : int
+        Samples, PRBS seed and delay ``d`` [samples].
+    params : RobotParams, optional
+        The robot the changes apply to.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Index ``variant``; ``a1_eq4`` (a1 of eq. 4), ``pole_eq4`` (its velocity
+        pole ``-a2``), ``a1_two_lags``, ``late_share`` (``|b_{k-d-1}|`` over
+        ``|b_{k-d}| + |b_{k-d-1}|``, both wheels summed) and ``delta_bic``
+        (BIC with the extra lag minus without; negative: the data ask for it).
+    """
+    variants = LAG_VARIANTS if variants is None else dict(variants)
+    if not variants:
+        raise ValueError("variants is empty; give at least one robot (name -> parameter changes).")
+    base = _params(params)
+    known = {f.name for f in fields(base)}
+    rows = []
+    for name, changes in variants.items():
+        unknown = sorted(set(changes) - known)
+        if unknown:
+            raise ValueError(f"variant {name!r} changes {unknown}, which are not RobotParams "
+                             "fields; use names of paperlib.robot.RobotParams.")
+        record = noise_free_record(base.with_changes(**changes), seed=seed, n=n, walls=False)
+        one, e1 = fit_arx_line(record, "theta", 2, 1, delay)
+        two, e2 = fit_arx_line(record, "theta", 2, 2, delay)
+        first = delay + 1                  # rows both structures predict
+        late = abs(two["b1_1"]) + abs(two["b2_1"])
+        rows.append({"variant": name, "a1_eq4": one["a1"], "pole_eq4": -one["a2"],
+                     "a1_two_lags": two["a1"],
+                     "late_share": late / (late + abs(two["b1_0"]) + abs(two["b2_0"])),
+                     "delta_bic": information_criteria(e2[first:], len(two))["bic"]
+                     - information_criteria(e1[first:], len(one))["bic"]})
+    return pd.DataFrame(rows).set_index("variant")
+
+
+def considerations_summary(loop, amplitude, walls):
+    """The three considerations of section 3.1 reduced to what their figure shows.
+
+    Parameters
+    ----------
+    loop : pandas.DataFrame
+        :func:`paperlib.studies.open_closed_loop_study`.
+    amplitude : pandas.DataFrame
+        :func:`amplitude_study`.
+    walls : pandas.DataFrame
+        :func:`walls_study`.
+
+    Returns
+    -------
+    dict of str to pandas.DataFrame
+        ``"loop"``: index ``(method, seed)``, columns ``open``, ``closed``
+        (turn-gain error, relative); ``"amplitude"``: index ``(method,
+        amplitude)``, columns ``mean``, ``std`` of the speed gain over the
+        seeds (NaN spread for the single noise-free fits); ``"walls"``: one row
+        per method and colliding record, ``collisions`` and ``shift`` (the
+        largest ``|shift|`` of its coefficients, in standard errors).
+    """
+    wide = loop.pivot_table(index=["method", "seed"], columns="record", values="gain_error")
+    wide = wide.reindex(list(dict.fromkeys(loop["method"])), level="method")[["open", "closed"]]
+    wide.columns.name = None
+    by = amplitude.groupby(["method", "amplitude"], sort=False)
+    gains = by["speed_gain"].agg(["mean", "std"])
+    hit = walls[walls["collisions"] > 0]                 # a record without collision: no shift
+    worst = hit.assign(size=hit["shift"].abs()).groupby(["method", "seed"], sort=False).agg(
+        collisions=("collisions", "first"), shift=("size", "max")).reset_index()
+    return {"loop": wide, "amplitude": gains, "walls": worst}
