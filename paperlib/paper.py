@@ -1,7 +1,7 @@
 """The paper's own numbers, in one place.
 
 Every value here is *printed in the paper* (Pereira, Campos and Aguirre), with
-the signs restored as described in ``NOTES.md`` of the project. Notebooks and
+the minus signs the paper's text lost restored as ``ERRATA.md`` explains. Notebooks and
 ``figures/summary.md`` import them from here, so a reported value is typed
 exactly once. Nothing in this module is computed.
 """
