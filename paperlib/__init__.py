@@ -18,12 +18,19 @@ The folders follow the paper's story:
   records, paths and the paper-vs-ours summary).
 """
 
+from __future__ import annotations
+
 __version__ = "0.1.0"
+
+from typing import TYPE_CHECKING  # noqa: E402
 
 import numpy as np  # noqa: E402
 
 from . import paper  # noqa: E402
 from .model import PAPER_MODEL, RobotModel  # noqa: E402
+
+if TYPE_CHECKING:
+    from types import ModuleType
 
 __all__ = ["PAPER_MODEL", "RobotModel", "paper", "setup", "versions"]
 
@@ -32,7 +39,7 @@ SUBMODULES = ("datasets", "figures", "identify", "model", "orientation", "paper"
               "position", "prediction", "robot", "signals", "studies")
 
 
-def __getattr__(name):
+def __getattr__(name: str) -> ModuleType:
     if name in SUBMODULES:
         import importlib
 
@@ -43,7 +50,7 @@ def __getattr__(name):
 DEFAULT_SEED = 0
 
 
-def setup(dpi=100):
+def setup(dpi: float = 100) -> int:
     """One call at the top of every notebook: figure style and print options.
 
     In a Jupyter kernel it selects the inline backend, whatever
@@ -51,6 +58,16 @@ def setup(dpi=100):
     shown in the page) however it is run; it sets the style of
     :mod:`paperlib.figures`, prints numpy arrays and pandas tables rounded to 4 decimals (so stored
     outputs compare exactly under nbval) and returns the default seed.
+
+    Parameters
+    ----------
+    dpi : float
+        Resolution of the figures shown in the notebook [dots per inch].
+
+    Returns
+    -------
+    int
+        :data:`DEFAULT_SEED`.
     """
     import pandas as pd
 
@@ -64,7 +81,7 @@ def setup(dpi=100):
     return DEFAULT_SEED
 
 
-def _inline_figures():
+def _inline_figures() -> None:
     """Show figures inline when running inside a Jupyter kernel (no-op elsewhere)."""
     try:
         from IPython import get_ipython
@@ -75,8 +92,15 @@ def _inline_figures():
         shell.run_line_magic("matplotlib", "inline")
 
 
-def versions():
-    """Versions of Python and of the libraries the results depend on, as a dict."""
+def versions() -> dict[str, str]:
+    """Versions of Python and of the libraries the results depend on, as a dict.
+
+    Returns
+    -------
+    dict of str to str
+        ``name -> version`` for python, paperlib, numpy, scipy, control, pandas and
+        matplotlib.
+    """
     import platform
     from importlib.metadata import version
 

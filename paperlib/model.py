@@ -12,23 +12,46 @@ gives the orientation channel as a transfer function. ``PAPER_MODEL`` is
 eq. (5).
 """
 
+from __future__ import annotations
+
 from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
 
-from . import paper
+from . import lazy, paper
 from .datasets.schema import COLUMNS, check_delay, sampling_time, validate_data
 
-__all__ = ["COEFFICIENT_NAMES", "OUTPUTS", "PAPER_MODEL", "RobotModel"]
+if TYPE_CHECKING:
+    from collections.abc import Mapping
+
+    import control
+    from numpy.typing import ArrayLike
+
+__all__ = ["COEFFICIENT_NAMES", "OUTPUTS", "PAPER_MODEL", "RobotModel", "input_factor"]
 
 #: Index and columns of :attr:`RobotModel.coefficients`.
 COEFFICIENT_NAMES = ("a1", "a2", "b1", "b2")
 OUTPUTS = ("x", "y", "theta")
 
 
-def _input_factor(output, theta_previous):
-    """The factor multiplying the input terms of one line: cos, sin or 1."""
+def input_factor(output: str, theta_previous: float | np.ndarray) -> float | np.ndarray:
+    """The factor ``f_k`` multiplying the input terms of one line of eq. (4).
+
+    Parameters
+    ----------
+    output : {"x", "y", "theta"}
+        The line.
+    theta_previous : float or numpy.ndarray
+        The heading one sample earlier, ``theta_{k-1}`` [rad].
+
+    Returns
+    -------
+    float or numpy.ndarray
+        ``cos(theta_{k-1})`` for x, ``sin(theta_{k-1})`` for y, 1 for theta
+        (dimensionless).
+    """
     if output == "x":
         return np.cos(theta_previous)
     if output == "y":
@@ -97,7 +120,7 @@ class RobotModel:
         return (f"RobotModel(method={self.method!r}, delay={self.delay} samples, "
                 f"dt={self.dt * 1000:.1f} ms)\n{table}")
 
-    def with_changes(self, **changes):
+    def with_changes(self, **changes: object) -> RobotModel:
         """A copy with some fields replaced (``coefficients``, ``delay``, ``dt``, ...).
 
         Estimation results (stderr, residuals, noise, history) are dropped,
@@ -108,11 +131,11 @@ class RobotModel:
         return replace(self, **base)
 
     @property
-    def min_history(self):
+    def min_history(self) -> int:
         """Samples a recursion needs before its first output: ``max(2, delay)``."""
         return max(2, self.delay)
 
-    def dynamics(self):
+    def dynamics(self) -> pd.DataFrame:
         """What each line says physically: its poles, time constant and steady rates.
 
         The structure of eq. (4) is position = integral of a first-order
@@ -141,7 +164,8 @@ class RobotModel:
         return pd.DataFrame(rows).T
 
     # -------------------------------------------------------------- simulation
-    def simulate(self, u1, u2, initial=None, equation_noise=None):
+    def simulate(self, u1: ArrayLike, u2: ArrayLike, initial: Mapping | None = None,
+                 equation_noise: Mapping | pd.DataFrame | None = None) -> pd.DataFrame:
         """Run the model free, from the inputs alone (the one forward simulation of eq. 4).
 
         Before sample 0 the robot is taken at rest at ``initial`` with zero
@@ -193,7 +217,8 @@ class RobotModel:
                                      f"per sample), got shape {v.shape}.")
                 noise[c] = v
         # inputs delayed by d samples, zero before the record starts
-        from scipy.signal import lfilter, lfiltic  # on first use (scipy.signal takes ~2 s)
+        signal = lazy.scipy_signal()
+        lfilter, lfiltic = signal.lfilter, signal.lfiltic
 
         u1d = np.concatenate([np.zeros(d), u1])[:n]
         u2d = np.concatenate([np.zeros(d), u2])[:n]
@@ -204,7 +229,7 @@ class RobotModel:
             a1, a2, b1, b2 = self.coefficients[c]
             theta_prev = np.concatenate([[start["theta"]], out["theta"][:-1]]) \
                 if c != "theta" else None
-            forcing = (b1 * u1d + b2 * u2d) * _input_factor(c, theta_prev)
+            forcing = (b1 * u1d + b2 * u2d) * input_factor(c, theta_prev)
             if c in noise:
                 forcing = forcing + noise[c]
             den = [1.0, -a1, -a2]
@@ -215,7 +240,7 @@ class RobotModel:
                              "x": out["x"], "y": out["y"], "theta": out["theta"]})[list(COLUMNS)]
 
     # -------------------------------------------------------------- prediction
-    def predict(self, data, horizon):
+    def predict(self, data: pd.DataFrame, horizon: int) -> pd.DataFrame:
         """k-step-ahead prediction over a whole record (the recursion of section 5).
 
         Row ``n`` of the result holds the prediction of ``x, y, theta`` at
@@ -249,23 +274,24 @@ class RobotModel:
         first = horizon + max(1, self.delay - 1)      # first row with full history
         rows = np.arange(first, n)
         origin = rows - horizon                      # last measurement used
-        prev1 = {c: measured[c][origin] for c in OUTPUTS}
-        prev2 = {c: measured[c][origin - 1] for c in OUTPUTS}
-        coefficients = {c: tuple(float(v) for v in self.coefficients[c]) for c in OUTPUTS}
-        for j in range(1, horizon + 1):
+        # the recursion of section 5 (imported here: paperlib.prediction imports this module)
+        from .prediction.recursion import input_term, line_recursion
+
+        now = np.stack([measured[c][origin] for c in OUTPUTS])      # lines x columns
+        prev = np.stack([measured[c][origin - 1] for c in OUTPUTS])
+        a1, a2, b1, b2 = (row[:, None] for row in self.coefficients[list(OUTPUTS)].to_numpy())
+
+        def forcing(j, state):
             lagged = origin + j - self.delay         # index of u_{m-d}, m = origin + j
-            new = {}
-            for c in OUTPUTS:
-                a1, a2, b1, b2 = coefficients[c]
-                factor = _input_factor(c, prev1["theta"])
-                drive = (b1 * u1[lagged] + b2 * u2[lagged]) * factor
-                new[c] = a1 * prev1[c] + a2 * prev2[c] + drive
-            prev2, prev1 = prev1, new
+            return input_term((b1, b2), (u1[lagged], u2[lagged]), state[OUTPUTS.index("theta")],
+                              OUTPUTS)
+
+        final = line_recursion(a1, a2, now, prev, forcing, horizon)
         result = pd.DataFrame(np.nan, index=data.index, columns=["t", *OUTPUTS])
         result["t"] = clean["t"].to_numpy()
-        for c in OUTPUTS:
+        for i, c in enumerate(OUTPUTS):
             values = np.full(n, np.nan)
-            values[rows] = prev1[c]
+            values[rows] = final[i]
             result[c] = values
         return result
 
@@ -279,7 +305,7 @@ class RobotModel:
         return clean
 
     # -------------------------------------------------- the orientation channel
-    def theta_input_weights(self):
+    def theta_input_weights(self) -> tuple[float, float]:
         """Weights ``(w1, w2)`` that drive theta from one signal: ``u1 = w1 u``, ``u2 = w2 u``.
 
         The paper takes ``u1 = u / b1T`` and ``u2 = u / b2T`` (with eq. 5:
@@ -291,13 +317,14 @@ class RobotModel:
                              "both b1 and b2 of the theta line to be non-zero.")
         return 1.0 / b1, 1.0 / b2
 
-    def theta_gain(self):
+    def theta_gain(self) -> float:
         """Gain K of the single-input orientation channel, eq. (6): ``b1 w1 + b2 w2``."""
         b1, b2 = self.coefficients.loc[["b1", "b2"], "theta"]
         w1, w2 = self.theta_input_weights()
         return float(b1 * w1 + b2 * w2)
 
-    def theta_tf(self, extra_delay=0, single_input=False):
+    def theta_tf(self, extra_delay: int = 0,
+                 single_input: bool = True) -> control.TransferFunction:
         """The theta line as a discrete transfer function (sampling time ``dt``).
 
         The difference equation with delay ``d`` gives
@@ -310,15 +337,16 @@ class RobotModel:
         extra_delay : int
             Samples of pure delay added to the model's own delay.
         single_input : bool
-            False: the 1x2 system from ``(u1, u2)``. True: the single-input
-            form of eq. (6), from ``u`` with ``u1 = w1 u`` and ``u2 = w2 u``
+            True (default, as :meth:`theta_polynomials`): the single-input
+            channel of eq. (6), from ``u`` with ``u1 = w1 u`` and ``u2 = w2 u``
             (see :meth:`theta_input_weights`), gain :meth:`theta_gain`.
+            False: the 1x2 system from ``(u1, u2)``.
 
         Returns
         -------
         control.TransferFunction
         """
-        import control  # imported on first use: ``import paperlib`` does not pay its 3 s
+        control = lazy.python_control()
 
         num, den = self.theta_polynomials(extra_delay, single_input=single_input)
         if single_input:
@@ -326,7 +354,8 @@ class RobotModel:
         return control.tf([num], [[den, den]], self.dt,
                           inputs=["u1", "u2"], outputs=["theta"], name="theta_channel")
 
-    def theta_polynomials(self, extra_delay=0, single_input=True):
+    def theta_polynomials(self, extra_delay: int = 0, single_input: bool = True
+                          ) -> tuple[np.ndarray | list[np.ndarray], np.ndarray]:
         """Numerator and denominator of :meth:`theta_tf` (powers of ``z``, highest first).
 
         The same coefficients without python-control, for computations that

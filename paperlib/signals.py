@@ -2,15 +2,25 @@
 autocorrelation and power spectrum of an input, and a counter-based Gaussian noise
 generator for batches of closed loops."""
 
+from __future__ import annotations
+
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+from . import lazy
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from numpy.typing import ArrayLike
 
 __all__ = ["InputSpectrum", "gaussian_noise", "input_spectrum", "noise_keys", "noise_pair",
            "piecewise", "prbs", "step"]
 
 
-def prbs(n, amplitude, hold=1, seed=0):
+def prbs(n: int, amplitude: float, hold: int = 1, seed: int = 0) -> np.ndarray:
     """Pseudo-random binary sequence of ``n`` samples with values ``+-amplitude``.
 
     A maximum-length sequence from :func:`scipy.signal.max_len_seq`, its
@@ -49,14 +59,29 @@ def prbs(n, amplitude, hold=1, seed=0):
     state = rng.integers(0, 2, nbits)
     if not state.any():
         state[0] = 1          # the all-zero state is the one the register cannot leave
-    from scipy import signal  # on first use: importing scipy.signal costs seconds
+    signal = lazy.scipy_signal()
 
     bits, _ = signal.max_len_seq(nbits, state=state, length=bits_needed)
     return amplitude * (2.0 * np.repeat(bits, hold)[:n] - 1.0)
 
 
-def step(n, amplitude, start=0):
-    """A step: 0 before sample ``start``, ``amplitude`` from it on (``n`` samples)."""
+def step(n: int, amplitude: float, start: int = 0) -> np.ndarray:
+    """A step: 0 before sample ``start``, ``amplitude`` from it on (``n`` samples).
+
+    Parameters
+    ----------
+    n : int
+        Number of samples.
+    amplitude : float
+        Level after the step [command units].
+    start : int
+        First sample at the new level, in ``0..n-1`` [samples].
+
+    Returns
+    -------
+    numpy.ndarray
+        Float array of length ``n``.
+    """
     if int(n) != n or n < 1:
         raise ValueError(f"n must be a positive number of samples, got {n!r}.")
     if not 0 <= start < n:
@@ -95,7 +120,7 @@ class InputSpectrum:
     power_db: np.ndarray
 
 
-def input_spectrum(u, dt, max_lag=40):
+def input_spectrum(u: ArrayLike, dt: float, max_lag: int = 40) -> InputSpectrum:
     """Normalised autocorrelation and periodogram of an input (why a PRBS excites, a step not).
 
     Parameters
@@ -120,7 +145,7 @@ def input_spectrum(u, dt, max_lag=40):
     c = x - x.mean()
     if not c.any():
         raise ValueError("u is constant: its autocorrelation is undefined; pass a varying input.")
-    from scipy import signal
+    signal = lazy.scipy_signal()
 
     r = signal.correlate(c, c, mode="full", method="fft")[len(c) - 1:len(c) + max_lag]
     f, p = signal.periodogram(x, fs=1 / dt, detrend="constant")
@@ -128,7 +153,8 @@ def input_spectrum(u, dt, max_lag=40):
     return InputSpectrum(np.arange(len(x)) * dt, x, np.arange(max_lag + 1) * dt, r / r[0],
                          f[1:], db)
 
-def piecewise(segments, dt):
+def piecewise(segments: Sequence[tuple[float, float, float]],
+              dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Commands held constant over segments, for scripted manoeuvres.
 
     Parameters
@@ -179,16 +205,39 @@ def _check_seeds(seeds):
     return seeds
 
 
-def noise_keys(seeds):
-    """Per-seed keys of :func:`gaussian_noise` (computed once per batch)."""
+def noise_keys(seeds: ArrayLike) -> np.ndarray:
+    """Per-seed keys of :func:`gaussian_noise` (computed once per batch).
+
+    Parameters
+    ----------
+    seeds : int or array_like of int
+        Non-negative seeds, one per case.
+
+    Returns
+    -------
+    numpy.ndarray
+        uint64 keys, shape of ``np.atleast_1d(seeds)``.
+    """
     return _splitmix(_check_seeds(seeds).astype(np.uint64) * _GOLDEN + np.uint64(1))
 
 
-def noise_pair(keys, pair):
+def noise_pair(keys: np.ndarray, pair: int) -> tuple[np.ndarray, np.ndarray]:
     """Draws ``2 pair`` and ``2 pair + 1`` of every key: both outputs of one Box-Muller step.
 
     One splitmix64 output per pair; its two 32-bit halves are the two uniforms
     (the normal's tails are cut at 6.7 standard deviations).
+
+    Parameters
+    ----------
+    keys : numpy.ndarray
+        uint64 keys from :func:`noise_keys`.
+    pair : int
+        Pair index ``j = k // 2`` (>= 0).
+
+    Returns
+    -------
+    z0, z1 : numpy.ndarray
+        Standard normal draws ``2 pair`` and ``2 pair + 1``, shape of ``keys``.
     """
     bits = _splitmix(keys + np.array([int(pair) + 1], dtype=np.uint64) * _GOLDEN)
     scale = 2.0 ** -32
@@ -200,7 +249,7 @@ def noise_pair(keys, pair):
     return radius * np.cos(v2).astype(float), radius * np.sin(v2).astype(float)
 
 
-def gaussian_noise(seeds, k):
+def gaussian_noise(seeds: ArrayLike, k: int) -> np.ndarray:
     """Standard normal draws indexed by (seed, sample), vectorised over seeds.
 
     numpy's generators draw a stream per seed, so a batch with one seed per

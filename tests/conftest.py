@@ -1,10 +1,12 @@
-"""Shared strategies and data makers for the identification and model tests."""
+"""Shared strategies and data makers for the identification and model tests, and the
+one-case reference run of the loop tests."""
 
 import numpy as np
 import pandas as pd
 from hypothesis import strategies as st
 from scipy import signal
 
+from paperlib import paper
 from paperlib.model import RobotModel
 from paperlib.signals import prbs
 
@@ -53,3 +55,27 @@ def simulate_with_equation_noise(model, u1, u2, sigma, ma, seed):
         out[line] = signal.lfilter([1.0], [1.0, -a1, -a2], (b1 * u1d + b2 * u2d) * factor + v)
     return pd.DataFrame({"t": np.arange(n) * model.dt, "u1": u1, "u2": u2,
                          "x": out["x"], "y": out["y"], "theta": out["theta"]})
+
+
+def case_closed_loop(model, case, *, duration=paper.STEP_DURATION_S,
+                     setpoint=paper.STEP_SETPOINT_RAD, quantise=False):
+    """One row of a ``cases`` table through ``closed_loop``: the reference for a batch.
+
+    Returns the ``paperlib.orientation.runners.closed_loop`` trajectories of the case on a
+    ``ModelPlant`` (duration [s], set-point [rad], quantised commands optional).
+    """
+    from paperlib.orientation.cases import perturbed_model, validate_cases
+    from paperlib.orientation.plants import ModelPlant
+    from paperlib.orientation.runners import closed_loop
+
+    row = validate_cases(pd.DataFrame([dict(case)]), duration).iloc[0]
+    plant = ModelPlant(model, delay=int(row["true_delay"]), noise_std=row["noise_std"],
+                       seed=int(row["seed"]), quantise=quantise)
+    controller_model = perturbed_model(model, row["gain_error"], row["pole_error"],
+                                       int(row["predictor_delay"]))
+    horizon = int(row["horizon"]) if row["scheme"] != "none" else None
+    return closed_loop(
+        plant, row["kp"], row["ki"], row["scheme"], horizon=horizon, model=controller_model,
+        weights=model.theta_input_weights(), setpoint=setpoint, duration=duration,
+        disturbance=row["disturbance"], disturbance_time=row["disturbance_time"],
+        output_step=row["output_step"], output_step_time=row["output_step_time"])

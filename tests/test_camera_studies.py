@@ -1,5 +1,5 @@
-"""The estimator studies of paperlib.studies (camera_noise, robot_effects, sampling_time,
-stored_studies) and the model-comparison tables of paperlib.identify: validation scores,
+"""The estimator studies of paperlib.studies (records, monte_carlo, robot_effects,
+sampling_time, stored) and the model-comparison tables of paperlib.identify: validation scores,
 whiteness tables, the Monte Carlo summaries, the input-lag study and the stored tables."""
 
 import shutil
@@ -89,7 +89,7 @@ def test_monte_carlo_summaries_are_the_mean_and_spread_over_seeds():
 
 
 def test_monte_carlo_records_the_standard_error_each_fit_quotes():
-    mc = studies.estimator_monte_carlo(seeds=[3], methods=("ls",), n=400)
+    mc = studies.estimator_monte_carlo(studies.camera_records([3], n=400), methods=("ls",))
     record = studies.noise_free_record(n=400)
     fit = fit_ls(studies.camera_view(record, 3))
     got = mc.coefficients.set_index(["line", "coefficient"])["stderr"]
@@ -167,7 +167,7 @@ def test_the_amplitude_study_can_fit_the_noise_free_record_by_els():
     row = table.query("method == 'noise-free-els'").iloc[0]
     assert row["seed"] == -1
     assert row["speed_gain"] == pytest.approx(studies.speed_gain(
-        studies.STUDY_ESTIMATORS["els"](record).coefficients))
+        studies.ESTIMATORS["els"](record).coefficients))
 
 
 def test_stored_or_run_reads_the_stored_table_only_for_its_stored_arguments():

@@ -7,7 +7,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from paperlib import paper, signals
+from paperlib import paper, prediction, signals
 from paperlib.model import PAPER_MODEL
 from paperlib.orientation import controller, metrics, plants, runners, stability
 
@@ -58,7 +58,7 @@ def test_commands_stay_within_limits_and_no_windup():
     lo, hi = controller.command_limits_u(PAPER_MODEL.theta_input_weights(), *limits)
     assert (df["u"] == hi).sum() > 100                   # long saturation happened
     # a positional PI without anti-windup, same gains and limits, overshoots far more
-    a1, a2, g, d = controller.channel_terms(PAPER_MODEL)
+    a1, a2, g, d = prediction.channel_terms(PAPER_MODEL)
     th, u_hist, s = [0.0, 0.0], [0.0] * d, 0.0
     naive = []
     for _ in range(len(df)):
@@ -93,8 +93,8 @@ def test_closed_form_equals_recursion_of_robotmodel_predict():
     data = PAPER_MODEL.simulate(w1 * u, w2 * u)
     theta = data["theta"].to_numpy()
     d = PAPER_MODEL.delay
-    a1, a2, g, _ = controller.channel_terms(PAPER_MODEL)
-    alpha, beta, c = controller.predictor_coefficients(a1, a2, g, d, d - 1)
+    a1, a2, g, _ = prediction.channel_terms(PAPER_MODEL)
+    alpha, beta, c = prediction.predictor_coefficients(a1, a2, g, d, d - 1)
     k = np.arange(d + 2, n - d)
     closed = alpha[0] * theta[k] + beta[0] * theta[k - 1] + sum(
         c[0, i - 1] * u[k - i] for i in range(1, d + 1))
@@ -217,8 +217,8 @@ def test_runner_output_and_bad_input():
 
 
 def test_characteristic_polynomial_matches_simulation_growth():
-    from paperlib.orientation.rootlocus import schur_stable
-    a1, a2, g, d = controller.channel_terms(PAPER_MODEL)
+    from paperlib.orientation.stability import schur_stable
+    a1, a2, g, d = prediction.channel_terms(PAPER_MODEL)
     for scheme, kp in (("none", 0.03), ("none", 0.06), ("predictor", 1.0), ("predictor", 2.0),
                        ("smith", 1.0), ("smith", 2.0)):
         c = controller.make_controller(PAPER_MODEL, kp, 0.001, scheme, command_limits=None)
@@ -257,3 +257,22 @@ def test_runner_fast_path_equals_the_series_interface():
     bare = _series_only(VirtualRobot(seed=3))
     bare.true_pose = None
     assert runners.closed_loop(bare, **kw)["theta_true"].isna().all()
+
+
+def test_disturbance_recovery_time_by_hand_interpolates_the_band_crossing():
+    # a 1 rad step settled at t = 1 s, pushed at t = 3 s; the 5 % band of the step is 0.05 rad
+    t = np.arange(11.0)
+    y = np.array([0.0, 1.0, 1.0, 1.0, 1.5, 1.3, 1.1, 1.02, 1.0, 1.0, 1.0])
+    out = metrics.disturbance_metrics(t, y, 1.0, 3.0).iloc[0]
+    # last sample outside: t = 6 s (0.1 rad off), next 0.02 rad off: the error crosses
+    # 0.05 at 6 + (0.1 - 0.05) / (0.1 - 0.02) = 6.625 s, 3.625 s after the push
+    assert out["recovery_time"] == pytest.approx(3.625, abs=1e-12)
+    assert out["peak_deviation"] == pytest.approx(0.5)
+    assert out["iae"] == pytest.approx(0.92)
+    # the settling time of a step follows the same convention (one band crossing)
+    step = metrics.step_metrics(t, y[[0, 4, 5, 6, 7, 8, 9, 10, 10, 10, 10]], 1.0)
+    assert step["settling_time"] == pytest.approx(3.625, abs=1e-12)
+    # never outside after the push: 0; still outside at the end: inf
+    calm, late = np.r_[0.0, np.ones(10)], np.r_[0.0, np.ones(9), 1.2]
+    assert metrics.disturbance_metrics(t, calm, 1.0, 3.0)["recovery_time"][0] == 0.0
+    assert metrics.disturbance_metrics(t, late, 1.0, 3.0)["recovery_time"][0] == np.inf

@@ -156,35 +156,38 @@ def test_turn_and_speed_gains_of_eq5():
 
 
 # --------------------------------------------------------------------- walls and amplitude
-def test_prbs_run_with_walls_is_the_shipped_dataset():
-    shipped = datasets.load("prbs_identification")
-    ours = studies.prbs_run(walls=True)
-    np.testing.assert_allclose(ours.to_numpy(), shipped.to_numpy(), rtol=0, atol=1e-6)
-    assert ours.attrs["collisions"] == datasets.metadata("prbs_identification")["collisions"]
-
-
-def test_wall_free_run_never_collides_and_matches_without_collisions():
-    free = studies.prbs_run(amplitude=10.0, n=3600, walls=False)
+def test_wall_free_record_never_collides_and_matches_without_collisions():
+    free = studies.noise_free_record(amplitude=10.0, n=3600, walls=False)
     assert free.attrs["collisions"] == 0
-    walled = studies.prbs_run(amplitude=3.0, n=800, walls=True)
-    unwalled = studies.prbs_run(amplitude=3.0, n=800, walls=False)
+    walled = studies.noise_free_record(amplitude=3.0, n=800, walls=True)
+    unwalled = studies.noise_free_record(amplitude=3.0, n=800, walls=False)
     assert walled.attrs["collisions"] == 0
-    assert np.abs(walled[["x", "y"]].to_numpy() - unwalled[["x", "y"]].to_numpy()).max() <= 1.0
+    np.testing.assert_allclose(walled[["x", "y"]], unwalled[["x", "y"]], rtol=0, atol=1e-6)
     np.testing.assert_allclose(walled["theta"], unwalled["theta"], atol=1e-9)
 
 
-def test_larger_prbs_amplitude_gives_more_collisions_and_lower_gains_with_walls():
-    table = studies.excitation_study(amplitudes=(3.0, 10.0, 30.0), seeds=[0, 1], n=1200)
-    summary = studies.excitation_summary(table)
-    assert (table.loc[~table["walls"], "collisions"] == 0).all()
-    collisions = summary["collisions"]
-    assert collisions[30.0] > collisions[10.0] >= collisions[3.0]
-    # collisions stop the robot while the commands drive on: lower speed gain with walls
-    assert summary.loc[30.0, "speed_gain_walls"] < summary.loc[30.0, "speed_gain_free"]
-    # tiny motions drown in the camera noise: the small-amplitude gain is far too low
-    assert summary.loc[3.0, "speed_gain_free"] < 0.8 * summary.loc[10.0, "speed_gain_free"]
+def test_wall_free_field_is_the_usual_one_shifted_back():
+    p = DEFAULT_PARAMS
+    big = studies.wall_free(p)
+    dx, dy = studies.field_offset(p)
+    assert big.field_width_px == p.field_width_px * studies.WALL_FREE_SCALE
+    x, y, theta = studies.start_pose(big)
+    assert (x - dx, y - dy, theta) == pytest.approx(studies.start_pose(p))
+    assert studies.wall_free(p, walls=True) is p and studies.field_offset(p, walls=True) == (0, 0)
+
+
+def test_amplitude_study_keeps_the_physical_speed_gain_beside_the_estimates():
+    table = studies.amplitude_study(amplitudes=(3.0, 10.0), seeds=[0], methods=("els",), n=1200)
+    p = DEFAULT_PARAMS
+    for amplitude, part in table.groupby("amplitude"):
+        physical = p.steady_speed_px(amplitude) * p.control_period / amplitude
+        np.testing.assert_allclose(part["physical_speed_gain"], physical)
+    # dry friction: the robot's own gain is lower at the small amplitude, and so is the fit's
+    gains = table.query("method == 'noise-free'").set_index("amplitude")
+    assert gains.loc[3.0, "physical_speed_gain"] < gains.loc[10.0, "physical_speed_gain"]
+    assert gains.loc[3.0, "speed_gain"] < gains.loc[10.0, "speed_gain"]
     with pytest.raises(ValueError, match="amplitude"):
-        studies.excitation_study(amplitudes=(0.0,), seeds=[0], n=200)
+        studies.amplitude_study(amplitudes=(0.0,), seeds=[0], n=200)
 
 
 # ------------------------------------------------------------------------------ reporting

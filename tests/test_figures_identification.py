@@ -69,10 +69,6 @@ def test_els_validation_and_residual_figures(fitted):
     assert len(fig.axes) == 9
     first = fig.axes[0].lines[0].get_xydata()
     assert first[0, 0] == 0 and first[-1, 0] == 10
-    val = datasets.load("validation_trajectory")
-    free = els.simulate(val["u1"], val["u2"], initial=val.iloc[0][["x", "y", "theta"]])
-    fig = figures.plot_validation(val, els.predict(val, 1), free)
-    assert len(fig.axes) == 3 and len(fig.axes[0].lines) == 3
     corr = residual_correlations(els.residuals, data[["u1", "u2"]])
     fig = figures.plot_residual_tests(corr, title="t")
     assert len(fig.axes) == 6
@@ -82,9 +78,6 @@ def test_experiment_figures():
     loop = studies.open_closed_loop_study(seeds=[0], n=400)
     fig = figures.plot_open_closed_loop(loop)
     assert len(fig.axes) == 2 and len(fig.axes[0].patches) == 2
-    table = studies.excitation_study(amplitudes=(3.0, 10.0), seeds=[0], n=300)
-    fig = figures.plot_excitation(studies.excitation_summary(table))
-    assert len(fig.axes) == 3
 
 
 def test_the_considerations_figure_draws_the_summary():

@@ -43,7 +43,7 @@ def test_path_gif_and_filmstrip(tmp_path):
     n = 30
     x = np.linspace(70, 300, n)
     poses = np.column_stack([x, np.full(n, 80.0), np.zeros(n)])
-    panel = dict(scheme="eq5", t=np.arange(n) * 0.027, true=poses, measured=poses - [5, 0, 0],
+    panel = dict(scheme="predictor", t=np.arange(n) * 0.027, true=poses, measured=poses - [5, 0, 0],
                  ghost=poses + [5, 0, 0])
     path = tmp_path / "p.gif"
     frames = animate_path({"a": panel}, [[300.0, 80.0]], (70, 80, 0), path, (480, 360), ROBOT_PX,
@@ -54,6 +54,7 @@ def test_path_gif_and_filmstrip(tmp_path):
     fig = plot_path_filmstrip({"a": panel, "b": panel}, [[300.0, 80.0]], (70, 80, 0), (480, 360),
                          ROBOT_PX, times=(0.0, 0.5))
     assert len(fig.axes) == 4
-    fig = plot_paths({"d": {"eq5": poses}}, [[300.0, 80.0]], (70, 80, 0), (480, 360), ROBOT_PX)
+    fig = plot_paths({"d": {"predictor": poses}}, [[300.0, 80.0]], (70, 80, 0), (480, 360),
+                     ROBOT_PX)
     ax = fig.axes[0]
     assert ax.get_ylim()[0] > ax.get_ylim()[1]          # image coordinates, y down

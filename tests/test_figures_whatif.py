@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
-from paperlib import figures, paper
+from paperlib import figures, paper, studies
 from paperlib.model import PAPER_MODEL
 from paperlib.orientation import stability
 from paperlib.studies import whatif
@@ -54,8 +54,10 @@ def test_critical_gain_figure_shows_the_paper_values():
 
 
 def test_estimator_bias_one_panel_per_line():
-    table = whatif.estimator_bias(noise_levels=(0.0, 1.0), seeds=range(3), n_samples=400)
-    fig = figures.plot_estimator_bias(whatif.bias_summary(table))
+    mc = studies.estimator_monte_carlo(
+        studies.coloured_records(noise_levels=(0.0, 1.0), seeds=range(3), n_samples=400),
+        methods=("ls", "els"), derived=False)
+    fig = figures.plot_estimator_bias(studies.bias_summary(mc))
     assert [ax.get_title() for ax in fig.axes] == ["a1 of the theta line", "a1 of the x line",
                                                    "a1 of the y line"]
 

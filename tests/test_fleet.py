@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from paperlib.robot import DEFAULT_PARAMS, VirtualRobot
-from paperlib.robot.fleet import RobotFleet, footprints_overlap, pairwise_clearance
+from paperlib.robot.fleet import RobotFleet, footprints_overlap
 from paperlib.signals import prbs
 
 SEEDS = [3, 4, 5]
@@ -88,5 +88,6 @@ def test_footprints_overlap_matches_the_geometry():
     near = np.column_stack([np.full(200, 200.0), np.full(200, 180.0),
                             rng.uniform(-np.pi, np.pi, 200)])
     assert not footprints_overlap(near, far).any()
-    d = pairwise_clearance(np.stack([near, far], axis=1))[(0, 1)]
+    d = np.hypot((far[:, 0] - near[:, 0]) / DEFAULT_PARAMS.px_per_m_x,
+                 (far[:, 1] - near[:, 1]) / DEFAULT_PARAMS.px_per_m_y)     # centres [m]
     np.testing.assert_allclose(d, 1.43 * DEFAULT_PARAMS.size)

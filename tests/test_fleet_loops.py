@@ -26,7 +26,7 @@ from paperlib.model import PAPER_MODEL
 from paperlib.orientation import metrics, runners
 from paperlib.orientation.controller import command_limits_u
 from paperlib.orientation.fleet_runner import fleet_closed_loop
-from paperlib.prediction.observer import ThetaObserver
+from paperlib.prediction import ThetaObserver
 from paperlib.robot import DEFAULT_PARAMS, VirtualRobot
 
 #: (scheme, seed, kp, ki, horizon, torque [N m], torque time [s]): distinct event times

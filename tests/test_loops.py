@@ -3,6 +3,7 @@
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import case_closed_loop
 
 from paperlib import signals
 from paperlib.model import PAPER_MODEL
@@ -80,7 +81,7 @@ def test_distinct_event_times_are_each_applied_at_their_own_time():
                                  duration=8.0)
     t = run.t
     for i in range(6):
-        ref = runners.case_closed_loop(PAPER_MODEL, cases.iloc[i], duration=8.0)
+        ref = case_closed_loop(PAPER_MODEL, cases.iloc[i], duration=8.0)
         np.testing.assert_allclose(run.theta_true[:, i], ref["theta_true"], rtol=0, atol=1e-12)
         changed = np.flatnonzero(np.abs(run.theta_true[:, i] - plain.theta_true[:, i]) > 1e-12)
         event = 2.5 if i < 3 else 5.0
@@ -153,7 +154,7 @@ def test_metrics_take_the_band_and_compute_iae_offset_and_variance():
 def test_model_plant_theta_is_the_batch_plant():
     case = case_tables.make_cases(PAPER_MODEL, kp=0.08, ki=0.002, scheme="smith",
                                   noise_std=0.02, seed=9, true_delay=9)
-    one = runners.case_closed_loop(PAPER_MODEL, case.iloc[0], quantise=True)
+    one = case_closed_loop(PAPER_MODEL, case.iloc[0], quantise=True)
     batch = runners.simulate_cases(PAPER_MODEL, case, quantise=True, record=True)
     np.testing.assert_array_equal(one["theta"], batch.theta[:, 0])
     np.testing.assert_array_equal(one["u"], batch.u[:, 0])

@@ -94,7 +94,7 @@ def test_theta_tf_poles_zeros_and_gain():
 
 
 def test_theta_tf_matches_difference_equation():
-    g = PAPER_MODEL.theta_tf()
+    g = PAPER_MODEL.theta_tf(single_input=False)
     a1, a2, b1, b2 = PAPER_MODEL.coefficients["theta"]
     z = 0.7 + 0.4j
     expected = z ** -PAPER_MODEL.delay / (1 - a1 / z - a2 / z ** 2)
@@ -109,7 +109,7 @@ def test_dc_behaviour_stable_and_integrating():
     model = RobotModel(coefficients, 8, DT)
     n = 400
     data = model.simulate(np.ones(n), np.zeros(n))
-    dc = control.dcgain(model.theta_tf())
+    dc = control.dcgain(model.theta_tf(single_input=False))
     b1 = coefficients.loc["b1", "theta"]
     assert np.ravel(dc)[0] == pytest.approx(b1 / (1 - 1.2 + 0.35))
     assert data["theta"].iloc[-1] == pytest.approx(np.ravel(dc)[0], rel=1e-9)

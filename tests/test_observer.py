@@ -1,14 +1,13 @@
-"""The online predictors (paperlib.prediction.observer): the paper's recursion and the observer."""
+"""The online predictors (paperlib.prediction): the paper's recursion and the Kalman filter."""
 
 import numpy as np
 import pytest
 
 from paperlib import PAPER_MODEL
-from paperlib.prediction.observer import (
+from paperlib.prediction import (
     ObserverPredictor,
     RecursivePredictor,
     ThetaObserver,
-    ThetaObserverBatch,
     camera_noise_std,
     predict_record,
     steady_state_gain,
@@ -216,7 +215,7 @@ def test_batched_theta_observer_is_the_one_case_observer_per_case():
     n = horizons.size
     y = np.cumsum(0.03 * rng.standard_normal((200, n)), axis=0)
     u = 0.1 * rng.standard_normal((200, n))
-    batch = ThetaObserverBatch(PAPER_MODEL, n, measurement_std=0.02, process_std=0.005)
+    batch = ThetaObserver(PAPER_MODEL, n, measurement_std=0.02, process_std=0.005)
     single = [ThetaObserver(PAPER_MODEL, measurement_std=0.02, process_std=0.005)
               for _ in range(n)]
     got_f, got_p = [], []
@@ -225,10 +224,10 @@ def test_batched_theta_observer_is_the_one_case_observer_per_case():
         got_p.append(batch.predict(horizons))
         batch.push(u[k])
         for i, obs in enumerate(single):
-            assert obs.update(y[k, i]) == got_f[-1][i]
-            assert obs.predict(horizons[i]) == got_p[-1][i]
+            assert obs.update(y[k, i])[0] == got_f[-1][i]
+            assert obs.predict(horizons[i])[0] == got_p[-1][i]
             obs.push(u[k, i])
-    assert batch.state[0].tolist() == [obs.state[0] for obs in single]
+    assert batch.state[0].tolist() == [obs.state[0][0] for obs in single]
     o = single[0]
     for i, h in enumerate(horizons):
         ref_f, ref_p = _theta_filter_reference(y[:, i], u[:, i], int(h), o.a1, o.a2, o.gain,
@@ -236,7 +235,7 @@ def test_batched_theta_observer_is_the_one_case_observer_per_case():
         np.testing.assert_array_equal(np.array(got_f)[:, i], ref_f)
         np.testing.assert_array_equal(np.array(got_p)[:, i], ref_p)
     with pytest.raises(ValueError, match="n_cases"):
-        ThetaObserverBatch(PAPER_MODEL, 0)
+        ThetaObserver(PAPER_MODEL, 0)
     with pytest.raises(ValueError, match="whole number"):
         batch.predict(2.5)
 

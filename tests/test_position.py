@@ -66,14 +66,14 @@ def test_bad_inputs_are_refused_with_a_clear_error():
     with pytest.raises(ValueError, match="NaN"):
         check_waypoints([[np.nan, 100.0]])
     with pytest.raises(ValueError, match="horizon"):
-        from paperlib.prediction.observer import RecursivePredictor
+        from paperlib.prediction import RecursivePredictor
         RecursivePredictor(horizon=0)
     with pytest.raises(ValueError, match="k_alpha"):
         WaypointFollower([[100.0, 100.0]], k_alpha=-1.0)
     with pytest.raises(ValueError, match="delay"):
-        pf.follow_paths([[200.0, 150.0]], pf.make_cases(delays=(6,), seeds=[0]), [100, 100, 0])
+        pf.follow_paths([[200.0, 150.0]], pf.path_cases(delays=(6,), seeds=[0]), [100, 100, 0])
     with pytest.raises(ValueError, match="unknown scheme"):
-        pf.follow_paths([[200.0, 150.0]], pf.make_cases(schemes=("smith",), seeds=[0]),
+        pf.follow_paths([[200.0, 150.0]], pf.path_cases(schemes=("smith",), seeds=[0]),
                         [100, 100, 0])
 
 
@@ -87,7 +87,7 @@ WAYPOINTS = np.array([[300.0, 80.0], [300.0, 165.0], [80.0, 165.0]])
 
 
 def test_compensated_robot_drives_the_path_and_metrics_are_consistent():
-    metrics, runs = pf.delay_sweep(WAYPOINTS, [70.0, 80.0, 0.0], schemes=("eq5",),
+    metrics, runs = pf.delay_sweep(WAYPOINTS, [70.0, 80.0, 0.0], schemes=("predictor",),
                                    delays=(8,), seeds=[0], duration=6.0)
     row = metrics.iloc[0]
     assert row["reached_all"]
@@ -103,7 +103,7 @@ def test_compensated_robot_drives_the_path_and_metrics_are_consistent():
 
 def test_three_compensated_robots_swap_places_without_touching():
     start, goals = pf.swap_waypoints((240.0, 180.0), 110.0)
-    cases = pf.swap_cases(schemes=("eq5",), delays=(8,), seeds=(0, 1))
+    cases = pf.swap_cases(schemes=("predictor",), delays=(8,), seeds=(0, 1))
     fields = len(cases) // 3
     runs = pf.follow_paths(np.tile(goals, (fields, 1, 1)), cases, np.tile(start, (fields, 1)),
                            duration=5.0, avoid=130.0, v_max=80.0)

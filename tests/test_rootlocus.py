@@ -9,7 +9,6 @@ import pytest
 from paperlib import paper
 from paperlib.model import PAPER_MODEL
 from paperlib.orientation.rootlocus import (
-    critical_gain,
     critical_poles,
     dead_time_locus,
     delay_free_locus,
@@ -18,8 +17,8 @@ from paperlib.orientation.rootlocus import (
     locus_map,
     monic_theta_tf,
     poles_at_gain,
-    schur_stable,
 )
+from paperlib.orientation.stability import critical_gain, schur_stable
 
 
 def brute_force_gain(sys, k_max, n=20001):
@@ -110,7 +109,7 @@ def test_statespace_input_matches_tf():
 
 def test_invalid_input():
     with pytest.raises(ValueError, match="SISO"):
-        critical_gain(PAPER_MODEL.theta_tf())                        # 1 x 2
+        critical_gain(PAPER_MODEL.theta_tf(single_input=False))      # 1 x 2
     with pytest.raises(ValueError, match="TransferFunction"):
         critical_gain([1, 2, 3])
     with pytest.raises(ValueError, match="TransferFunction"):

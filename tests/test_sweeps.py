@@ -102,13 +102,13 @@ def test_prediction_error_rejects_bad_horizons_and_short_records():
 def test_loop_margins_exact_and_python_control():
     import pandas as pd
 
-    from paperlib.orientation import cases, runners, stability
+    from paperlib.orientation import cases, margins, runners, stability
 
     loops_table = pd.DataFrame({"scheme": ["none", "none", "predictor", "smith"],
                                 "kp": [0.02, 0.0084, 0.0152, 0.0538],
                                 "ki": [0.0, 3e-5, 1e-4, 0.0014]},
                                index=["P", "PI", "predictor", "smith"])
-    m = stability.loop_margins(PAPER_MODEL, loops_table)
+    m = margins.loop_margins(PAPER_MODEL, loops_table)
     # a P loop: the exact gain margin is the root-locus limit over Kp, python-control agrees
     k_c = stability.loop_critical_gain(PAPER_MODEL)
     assert m.loc["P", "gain_margin_exact"] == pytest.approx(k_c / 0.02, rel=1e-6)

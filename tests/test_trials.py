@@ -5,9 +5,13 @@ import pandas as pd
 import pytest
 
 from paperlib.model import PAPER_MODEL
-from paperlib.orientation import cases, stability, tuning
-from paperlib.orientation.controller import channel_terms, predictor_coefficients
-from paperlib.prediction.observer import ThetaObserver, steady_state_gain
+from paperlib.orientation import cases, margins, stability, tuning
+from paperlib.prediction import (
+    ThetaObserver,
+    channel_terms,
+    predictor_coefficients,
+    steady_state_gain,
+)
 from paperlib.studies import tuned_trials as trials
 from paperlib.studies import whatif
 
@@ -164,9 +168,9 @@ def test_critical_kp_agrees_with_the_spectral_radius():
     k = stability.critical_kp(PAPER_MODEL, table)
     finite = np.flatnonzero(np.isfinite(k))
     assert finite.size >= 10
-    below = stability.spectral_radius(PAPER_MODEL, table.iloc[finite].assign(
+    below = margins.spectral_radius(PAPER_MODEL, table.iloc[finite].assign(
         kp=k[finite] * (1 - 1e-6)))
-    above = stability.spectral_radius(PAPER_MODEL, table.iloc[finite].assign(
+    above = margins.spectral_radius(PAPER_MODEL, table.iloc[finite].assign(
         kp=k[finite] * (1 + 1e-6)))
     assert (below < 1).all() and (above > 1 - 1e-9).all()
     # the nominal loops: the root-locus limits

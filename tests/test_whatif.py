@@ -3,11 +3,12 @@
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import case_closed_loop
 
-from paperlib import studies
+from paperlib import prediction, studies
 from paperlib.model import PAPER_MODEL
 from paperlib.orientation import cases as case_tables
-from paperlib.orientation import controller, metrics, runners, stability, tuning
+from paperlib.orientation import margins, metrics, runners, stability, tuning
 from paperlib.studies import whatif
 
 
@@ -26,7 +27,7 @@ def test_batch_agrees_with_closed_loop_case_by_case(batch):
     cases, result, traj = batch
     checked = 0
     for i in range(len(cases)):
-        df = runners.case_closed_loop(PAPER_MODEL, cases.iloc[i], duration=8.0)
+        df = case_closed_loop(PAPER_MODEL, cases.iloc[i], duration=8.0)
         ref = df[["theta", "theta_fed", "u", "theta_true"]].to_numpy()
         got = np.column_stack([traj["theta"][:, i], traj["theta_fed"][:, i], traj["u"][:, i],
                                traj["theta_true"][:, i]])
@@ -47,7 +48,7 @@ def test_batch_agrees_with_quantised_runner():
     _, traj = runners.simulate_cases(PAPER_MODEL, cases, duration=4.0, record=True,
                                 quantise=True)
     for i in range(len(cases)):
-        df = runners.case_closed_loop(PAPER_MODEL, cases.iloc[i], duration=4.0, quantise=True)
+        df = case_closed_loop(PAPER_MODEL, cases.iloc[i], duration=4.0, quantise=True)
         if np.isfinite(df["theta"]).all():
             np.testing.assert_allclose(traj["theta"][:, i], df["theta"], atol=1e-9)
 
@@ -103,7 +104,7 @@ def test_perturbed_model_moves_the_pole_by_the_error():
     poles = np.sort(np.roots([1.0, -a1, -a2]).real)
     np.testing.assert_allclose(poles, [0.564 + 0.05, 1.0], atol=1e-9)
     assert m.theta_gain() == pytest.approx(2.0)          # with its own weights
-    assert controller.channel_terms(m, PAPER_MODEL.theta_input_weights())[2] == pytest.approx(2.2)
+    assert prediction.channel_terms(m, PAPER_MODEL.theta_input_weights())[2] == pytest.approx(2.2)
     assert m.delay == 9
 
 
@@ -203,12 +204,16 @@ def test_robot_trials_are_closed_loops_on_the_robot():
 
 
 def test_estimator_bias_ls_biased_els_not():
-    table = whatif.estimator_bias(noise_levels=(0.0, 1.0), seeds=range(4), n_samples=800)
+    mc = studies.estimator_monte_carlo(
+        studies.coloured_records(noise_levels=(0.0, 1.0), seeds=range(4), n_samples=800),
+        methods=("ls", "els"), derived=False)
+    table = mc.coefficients
     assert set(table["method"]) == {"ls", "els"}
     assert len(table) == 2 * 4 * 2 * 12
     noiseless = table[table["noise_level"] == 0.0]
     assert noiseless["error"].abs().max() < 1e-8
-    s = whatif.bias_summary(table).xs(("theta", "a1"), level=("line", "coefficient"))
+    assert mc.groups == ["noise_level"] and mc.derived.empty
+    s = studies.bias_summary(mc).xs(("theta", "a1"), level=("line", "coefficient"))
     assert abs(s.loc[(1.0, "ls"), "bias"]) > 5 * abs(s.loc[(1.0, "els"), "bias"])
     assert abs(s.loc[(1.0, "ls"), "t"]) > 5
 
@@ -225,7 +230,7 @@ def test_loop_poles_are_the_root_locus_poles_for_a_proportional_loop():
     from paperlib.orientation.rootlocus import poles_at_gain
 
     delays = (2, 5, 8, 13)
-    poles = stability.loop_poles(PAPER_MODEL, _nominal_cases(delays, kp=0.03))
+    poles = margins.loop_poles(PAPER_MODEL, _nominal_cases(delays, kp=0.03))
     for row, d in zip(poles, delays, strict=True):
         expected = poles_at_gain(PAPER_MODEL.with_changes(delay=d).theta_tf(single_input=True),
                                  0.03)
@@ -237,7 +242,7 @@ def test_loop_poles_are_the_root_locus_poles_for_a_proportional_loop():
 def test_spectral_radius_agrees_with_the_stable_flag():
     cases = case_tables.random_cases(300, seed=3)
     result = runners.simulate_cases(PAPER_MODEL, cases, duration=1.0).metrics
-    radius = stability.spectral_radius(PAPER_MODEL, cases)
+    radius = margins.spectral_radius(PAPER_MODEL, cases)
     clear = np.abs(radius - 1.0) > 1e-6
     assert clear.sum() > 290
     np.testing.assert_array_equal((radius < 1.0)[clear], result["stable"].to_numpy()[clear])

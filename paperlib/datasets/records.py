@@ -24,6 +24,8 @@ their sidecars. :func:`load` reads a shipped dataset, :func:`read` reads and
 validates anyone's CSV.
 """
 
+from __future__ import annotations
+
 import argparse
 import hashlib
 import inspect
@@ -32,6 +34,7 @@ import json
 import math
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
@@ -41,6 +44,10 @@ from ..robot import DEFAULT_PARAMS, RobotParams, VirtualRobot
 from ..signals import prbs, step
 from . import paths
 from .schema import COLUMNS, DataError, validate_data
+
+if TYPE_CHECKING:
+    import os
+    from collections.abc import Sequence
 
 __all__ = ["DESCRIPTIONS", "FORMATS", "GENERATORS", "NAMES", "UNITS", "WAYPOINTS",
            "DatasetNotFoundError", "check", "generate", "load", "main", "metadata",
@@ -66,8 +73,9 @@ class DatasetNotFoundError(DataError, FileNotFoundError):
 
 
 # -- the experiments ------------------------------------------------------------------------
-def step_response(params=None, seed=3, amplitude=15.0, start=8, n=93,
-                  initial=(390.0, 50.0, 2.9)):
+def step_response(params: RobotParams | None = None, seed: int = 3, amplitude: float = 15.0,
+                  start: int = 8, n: int = 93,
+                  initial: tuple[float, float, float] = (390.0, 50.0, 2.9)) -> pd.DataFrame:
     """Step of both wheels, like Fig. 4.
 
     Parameters
@@ -96,7 +104,9 @@ def step_response(params=None, seed=3, amplitude=15.0, start=8, n=93,
     return _with_collisions(robot.run(u, u, initial=_pose(initial)), robot)
 
 
-def prbs_identification(params=None, seed=1, n=3600, amplitude=10.0, hold=3, initial=None):
+def prbs_identification(params: RobotParams | None = None, seed: int = 1, n: int = 3600,
+                        amplitude: float = 10.0, hold: int = 3,
+                        initial: tuple[float, float, float] | None = None) -> pd.DataFrame:
     """A PRBS on both wheels, like Fig. 5, for fitting eq. (4).
 
     The two inputs are not independent: :func:`paperlib.signals.prbs` gives
@@ -133,8 +143,11 @@ def prbs_identification(params=None, seed=1, n=3600, amplitude=10.0, hold=3, ini
     return _with_collisions(robot.run(u1, u2, initial=_pose(initial)), robot)
 
 
-def validation_trajectory(params=None, seed=7, n=1000, waypoints=WAYPOINTS, speed=6.0,
-                          turn_gain=3.0, reach_px=15.0, initial=(120.0, 60.0, 0.0)):
+def validation_trajectory(params: RobotParams | None = None, seed: int = 7, n: int = 1000,
+                          waypoints: Sequence[tuple[float, float]] = WAYPOINTS,
+                          speed: float = 6.0, turn_gain: float = 3.0, reach_px: float = 15.0,
+                          initial: tuple[float, float, float] = (120.0, 60.0, 0.0)
+                          ) -> pd.DataFrame:
     """A general trajectory through way-points, for the prediction plot (Fig. 9).
 
     At each sample the host turns the measured bearing error ``e`` [rad] to
@@ -233,7 +246,7 @@ def _check_name(name):
 
 
 # -- writing and checking -----------------------------------------------------------------------
-def to_csv_bytes(data):
+def to_csv_bytes(data: pd.DataFrame) -> bytes:
     """The CSV bytes of a dataset, with the fixed column formats of :data:`FORMATS`.
 
     Parameters
@@ -257,7 +270,8 @@ def to_csv_bytes(data):
     return buffer.getvalue().encode("ascii")
 
 
-def generate(name, params=None):
+def generate(name: str,
+             params: RobotParams | None = None) -> tuple[pd.DataFrame, dict[str, Any]]:
     """Run the generator of a shipped dataset with its documented arguments.
 
     Parameters
@@ -303,7 +317,8 @@ def generate(name, params=None):
     return data, json.loads(json.dumps(meta))
 
 
-def write(name, folder=None, params=None):
+def write(name: str, folder: str | os.PathLike[str] | None = None,
+          params: RobotParams | None = None) -> Path:
     """Generate one dataset and write ``<name>.csv`` and ``<name>.json`` into ``folder``.
 
     Parameters
@@ -330,8 +345,21 @@ def write(name, folder=None, params=None):
     return csv_path
 
 
-def metadata(name, folder=None):
-    """The JSON sidecar of a shipped dataset as a dict."""
+def metadata(name: str, folder: str | os.PathLike[str] | None = None) -> dict[str, Any]:
+    """The JSON sidecar of a shipped dataset as a dict.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`NAMES`.
+    folder : path-like, optional
+        Folder holding the datasets (``data/`` of the repository).
+
+    Returns
+    -------
+    dict
+        The sidecar: units, sampling time ``dt`` [s], seed, robot parameters, sha256, ...
+    """
     _check_name(name)
     path = Path(paths.DATA if folder is None else folder) / f"{name}.json"
     if not path.exists():
@@ -340,7 +368,7 @@ def metadata(name, folder=None):
     return json.loads(path.read_text(encoding="ascii"))
 
 
-def check(folder=None, regenerate=True):
+def check(folder: str | os.PathLike[str] | None = None, regenerate: bool = True) -> list[str]:
     """Compare the shipped files with their sidecars (and with a fresh generation).
 
     Parameters
@@ -376,7 +404,7 @@ def check(folder=None, regenerate=True):
 
 
 # -- reading ------------------------------------------------------------------------------
-def read(path, min_samples=3):
+def read(path: str | os.PathLike[str], min_samples: int = 3) -> pd.DataFrame:
     """Read a CSV recording with the dataset schema and validate it.
 
     Parameters
@@ -412,7 +440,7 @@ def read(path, min_samples=3):
     return validate_data(data, min_samples=min_samples, name=path.name)
 
 
-def load(name, folder=None):
+def load(name: str, folder: str | os.PathLike[str] | None = None) -> pd.DataFrame:
     """Read a shipped dataset after checking its sha256 against the sidecar.
 
     Parameters
@@ -444,8 +472,19 @@ def load(name, folder=None):
     return data
 
 
-def main(argv=None):
-    """Command line: regenerate ``data/`` (default) or ``--check`` it."""
+def main(argv: Sequence[str] | None = None) -> int:
+    """Command line: regenerate ``data/`` (default) or ``--check`` it.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        Arguments (``--check``, ``--out FOLDER``); ``sys.argv[1:]`` when omitted.
+
+    Returns
+    -------
+    int
+        Exit status: 0 on success, 1 if ``--check`` found problems.
+    """
     parser = argparse.ArgumentParser(prog="python -m paperlib.datasets",
                                      description="Regenerate or check the shipped datasets.")
     parser.add_argument("--check", action="store_true",

@@ -5,8 +5,17 @@ A dataset is a :class:`pandas.DataFrame` with exactly the columns
 ``theta`` [rad, unwrapped], sampled uniformly in ``t``.
 """
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
 import numpy as np
 import pandas as pd
+
+if TYPE_CHECKING:
+    from collections.abc import Iterable
+
+    from numpy.typing import ArrayLike
 
 __all__ = ["COLUMNS", "UNIFORM_RTOL", "DataError", "check_delay", "check_positive", "check_seeds",
            "check_whole_numbers", "sampling_time", "validate_data"]
@@ -21,7 +30,7 @@ class DataError(ValueError):
     """A dataset that does not follow the schema; the message says how to fix it."""
 
 
-def validate_data(data, min_samples=3, name="data"):
+def validate_data(data: pd.DataFrame, min_samples: int = 3, name: str = "data") -> pd.DataFrame:
     """Check that ``data`` follows the schema and return it as float columns.
 
     Parameters
@@ -79,13 +88,37 @@ def validate_data(data, min_samples=3, name="data"):
     return pd.DataFrame(values, columns=list(COLUMNS))
 
 
-def sampling_time(data):
-    """Sampling time [s] of a validated dataset (the median spacing of ``t``)."""
+def sampling_time(data: pd.DataFrame) -> float:
+    """Sampling time [s] of a validated dataset (the median spacing of ``t``).
+
+    Parameters
+    ----------
+    data : pandas.DataFrame
+        A dataset with a uniformly spaced column ``t`` [s].
+
+    Returns
+    -------
+    float
+        Sampling time [s].
+    """
     return float(np.median(np.diff(data["t"].to_numpy(dtype=float))))
 
 
-def check_delay(delay, n_samples):
-    """Check an input delay [samples] against the data length and return it as int."""
+def check_delay(delay: int, n_samples: int) -> int:
+    """Check an input delay [samples] against the data length and return it as int.
+
+    Parameters
+    ----------
+    delay : int
+        Input delay, a whole number >= 1 [samples].
+    n_samples : int
+        Length of the data [samples]; the delay must be shorter.
+
+    Returns
+    -------
+    int
+        The delay [samples].
+    """
     if int(delay) != delay or delay < 1:
         raise ValueError(f"delay must be a whole number of samples >= 1, got {delay!r}.")
     if delay >= n_samples:
@@ -94,23 +127,62 @@ def check_delay(delay, n_samples):
     return int(delay)
 
 
-def check_seeds(seeds):
-    """``seeds`` as a non-empty list of ints, or a ValueError."""
+def check_seeds(seeds: Iterable[int]) -> list[int]:
+    """``seeds`` as a non-empty list of ints, or a ValueError.
+
+    Parameters
+    ----------
+    seeds : iterable of int
+        Random seeds.
+
+    Returns
+    -------
+    list of int
+    """
     seeds = [int(s) for s in seeds]
     if not seeds:
         raise ValueError("seeds is empty; give at least one integer seed, e.g. range(3).")
     return seeds
 
 
-def check_positive(value, name, unit):
-    """``value`` as a positive finite float, or a ValueError naming ``name`` and its ``unit``."""
+def check_positive(value: float, name: str, unit: str) -> float:
+    """``value`` as a positive finite float, or a ValueError naming ``name`` and its ``unit``.
+
+    Parameters
+    ----------
+    value : float
+        The number to check [``unit``].
+    name : str
+        Its name, for the error message.
+    unit : str
+        Its unit, for the error message (e.g. ``"s"``).
+
+    Returns
+    -------
+    float
+    """
     if not (np.isfinite(value) and value > 0):
         raise ValueError(f"{name} must be a positive number of {unit}, got {value!r}.")
     return float(value)
 
 
-def check_whole_numbers(values, name, minimum):
-    """``values`` as a 1-D int array of whole numbers >= ``minimum``, or a ValueError."""
+def check_whole_numbers(values: ArrayLike, name: str, minimum: int) -> np.ndarray:
+    """``values`` as a 1-D int array of whole numbers >= ``minimum``, or a ValueError.
+
+    Parameters
+    ----------
+    values : int or array_like
+        Whole numbers (e.g. delays or orders [samples]).
+    name : str
+        Their name, for the error message.
+    minimum : int
+        Smallest value accepted.
+
+    Returns
+    -------
+    numpy.ndarray
+        1-D int array.
+    """
     array = np.atleast_1d(np.asarray(values, dtype=float))
     if array.ndim != 1 or array.size == 0:
         raise ValueError(f"{name} must be a non-empty 1-D sequence of whole numbers, "

@@ -22,13 +22,11 @@ from .identification import (
     fig5,
     plot_dead_time_zoom,
     plot_els_convergence,
-    plot_excitation,
     plot_open_closed_loop,
     plot_prbs_spectrum,
     plot_prbs_vs_step_spectra,
     plot_residual_tests,
     plot_sampling_time,
-    plot_validation,
 )
 from .position import plot_paths, plot_swap, plot_sweep
 from .prediction import fig8, fig9, plot_prediction_error
@@ -66,7 +64,6 @@ __all__ = [
     "plot_delay_mismatch",
     "plot_els_convergence",
     "plot_estimator_bias",
-    "plot_excitation",
     "plot_field_view",
     "plot_free_run_comparison",
     "plot_heading_step_filmstrip",
@@ -90,7 +87,6 @@ __all__ = [
     "plot_stability_map",
     "plot_swap",
     "plot_sweep",
-    "plot_validation",
     "plot_whiteness_panels",
     "save",
     "set_style",

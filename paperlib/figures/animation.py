@@ -2,23 +2,39 @@
 filmstrips that notebooks show in their place. Each frame is drawn by one function, so a
 filmstrip shows exactly frames of its animation. They draw computed results only."""
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.animation import PillowWriter
 from PIL import Image
 
-from .position import SCHEME_STYLE, _corners, _field, _tip, draw_robot
+from .common import SCHEME_STYLE
+from .position import draw_field, draw_robot, heading_tip, robot_corners
+
+if TYPE_CHECKING:
+    import os
+    from collections.abc import Mapping, Sequence
+
+    from matplotlib.figure import Figure
+    from numpy.typing import ArrayLike
 
 __all__ = ["animate_heading_step", "animate_path", "plot_heading_step_filmstrip",
            "plot_path_filmstrip"]
 
-_HEADING_TITLES = {"none": "PI without compensation", "predictor": "PI with the eq. (5) predictor"}
 #: the three poses drawn for each robot: style of the square
 _POSES = {"true": dict(facecolor="0.75", edgecolor="k", fill=True, linewidth=1.0),
           "measured": dict(edgecolor="C3", linewidth=1.2),
           "ghost": dict(edgecolor="C0", linewidth=1.2, linestyle="--")}
 _POSE_LABELS = {"true": "true pose", "measured": "camera (late, noisy)",
                 "ghost": "predicted (ghost)"}
+
+
+def _heading_title(scheme):
+    """Legend text of a heading loop (:data:`~paperlib.figures.common.SCHEME_STYLE`)."""
+    return SCHEME_STYLE[scheme]["legend"] if scheme in SCHEME_STYLE else scheme
 
 
 def _legend_handles():
@@ -47,8 +63,8 @@ class _Robots:
                 square.set_visible(visible)
                 tick.set_visible(visible)
                 if visible:
-                    square.set_xy(_corners(pose, self.robot_px))
-                    tip = _tip(pose, self.robot_px)
+                    square.set_xy(robot_corners(pose, self.robot_px))
+                    tip = heading_tip(pose, self.robot_px)
                     tick.set_data([pose[0], tip[0]], [pose[1], tip[1]])
 
 
@@ -65,14 +81,14 @@ def _heading_figure(motion, robot_px, zoom_px):
         ax.set_aspect("equal")
         ax.set_xticks([])
         ax.set_yticks([])
-        ax.set_title(_HEADING_TITLES.get(s, s), fontsize=8)
+        ax.set_title(_heading_title(s), fontsize=8)
     robots = _Robots(views, [motion[s] for s in schemes], robot_px)
     lines = []
     for i, s in enumerate(schemes):
         m = motion[s]
         trace.plot(m["t"], m["true"][:, 2], color=f"C{i}", linewidth=0.8, alpha=0.35)
         (line,) = trace.plot([], [], color=f"C{i}", linewidth=1.4,
-                             label=_HEADING_TITLES.get(s, s))
+                             label=_heading_title(s))
         lines.append((line, m))
     trace.axhline(motion[schemes[0]]["setpoint"], color="0.5", linestyle=":", linewidth=0.8)
     trace.set_xlim(motion[schemes[0]]["t"][0], motion[schemes[0]]["t"][-1])
@@ -94,7 +110,9 @@ def _heading_figure(motion, robot_px, zoom_px):
     return fig, draw, robots.artists + [line for line, _ in lines] + [clock]
 
 
-def animate_heading_step(motion, path, robot_px, every=3, fps=12, dpi=60, zoom_px=45.0):
+def animate_heading_step(motion: Mapping[str, Mapping[str, Any]], path: str | os.PathLike[str],
+                         robot_px: tuple[float, float], every: int = 3, fps: float = 12,
+                         dpi: float = 60, zoom_px: float = 45.0) -> int:
     """Animate the heading step (Fig. 10) on the robot: true, measured and ghost poses.
 
     Parameters
@@ -125,13 +143,21 @@ def animate_heading_step(motion, path, robot_px, every=3, fps=12, dpi=60, zoom_p
     return len(frames)
 
 
-def plot_heading_step_filmstrip(motion, robot_px, times, zoom_px=45.0):
+def plot_heading_step_filmstrip(motion: Mapping[str, Mapping[str, Any]],
+                                robot_px: tuple[float, float], times: Sequence[float],
+                                zoom_px: float = 45.0) -> Figure:
     """A few frames of :func:`animate_heading_step` side by side (the robots' views only).
 
     Parameters
     ----------
+    motion : dict
+        :func:`paperlib.position.motion.heading_step_motion`.
+    robot_px : tuple of float
+        Robot footprint ``(w, h)`` [px].
     times : sequence of float
         Instants shown [s].
+    zoom_px : float
+        Half width of the view around the robot [px].
 
     Returns
     -------
@@ -160,8 +186,8 @@ def plot_heading_step_filmstrip(motion, robot_px, times, zoom_px=45.0):
             if i == 0:
                 ax.set_title(f"t = {t[k]:.2f} s", fontsize=8)
             if j == 0:
-                ax.set_ylabel(_HEADING_TITLES.get(s, s).replace(" with", "\nwith")
-                              .replace(" without", "\nwithout"), fontsize=7)
+                ax.set_ylabel(_heading_title(s).replace(" + ", "\n+ ").replace(", ", ",\n"),
+                              fontsize=7)
     handles = _legend_handles()
     fig.legend(handles, [_POSE_LABELS[k] for k in _POSES], loc="lower center", ncol=3,
                fontsize=7, frameon=False)
@@ -175,7 +201,7 @@ def _path_figure(panels, waypoints, start, field_px, robot_px, view_px):
     points = np.vstack([np.asarray(start)[:2], waypoints])
     traces = []
     for ax, (title, source) in zip(axes, panels.items(), strict=True):
-        _field(ax, field_px, view_px)
+        draw_field(ax, field_px, view_px)
         ax.set_xlabel("")
         ax.tick_params(labelsize=6)
         ax.plot(points[:, 0], points[:, 1], color="0.6", linestyle="--", linewidth=0.8)
@@ -201,8 +227,10 @@ def _path_figure(panels, waypoints, start, field_px, robot_px, view_px):
     return fig, draw, robots.artists + [trace for trace, _ in traces] + [clock]
 
 
-def animate_path(panels, waypoints, start, path, field_px, robot_px, view_px=(350.0, 200.0),
-             every=6, fps=10, dpi=60):
+def animate_path(panels: Mapping[str, Mapping[str, Any]], waypoints: ArrayLike,
+                 start: ArrayLike, path: str | os.PathLike[str], field_px: tuple[float, float],
+                 robot_px: tuple[float, float], view_px: tuple[float, float] = (350.0, 200.0),
+                 every: int = 6, fps: float = 10, dpi: float = 60) -> int:
     """Animate path following: per panel one robot's true, measured and ghost poses.
 
     Parameters
@@ -230,9 +258,22 @@ def animate_path(panels, waypoints, start, path, field_px, robot_px, view_px=(35
     return len(frames)
 
 
-def plot_path_filmstrip(panels, waypoints, start, field_px, robot_px, times,
-                        view_px=(350.0, 200.0)):
+def plot_path_filmstrip(panels: Mapping[str, Mapping[str, Any]], waypoints: ArrayLike,
+                        start: ArrayLike, field_px: tuple[float, float],
+                        robot_px: tuple[float, float], times: Sequence[float],
+                        view_px: tuple[float, float] = (350.0, 200.0)) -> Figure:
     """Frames of :func:`animate_path` at a few instants: one row per panel, one column per instant.
+
+    Parameters
+    ----------
+    panels : dict
+        As for :func:`animate_path`.
+    waypoints, start : array_like
+        The path [px].
+    field_px, robot_px, view_px : tuple of float
+        Field, robot footprint and view ``(w, h)`` [px].
+    times : sequence of float
+        Instants shown [s].
 
     Returns
     -------
@@ -248,7 +289,7 @@ def plot_path_filmstrip(panels, waypoints, start, field_px, robot_px, times,
         for j, when in enumerate(times):
             k = int(np.argmin(np.abs(t - when)))
             ax = axes[i, j]
-            _field(ax, field_px, view_px)
+            draw_field(ax, field_px, view_px)
             ax.set_xlabel("")
             ax.tick_params(labelsize=6)
             ax.plot(points[:, 0], points[:, 1], color="0.6", linestyle="--", linewidth=0.8)

@@ -1,19 +1,67 @@
 """Style and saving shared by all figures."""
 
+from __future__ import annotations
+
 import struct
+from typing import TYPE_CHECKING
 
 import matplotlib as mpl
 
 from ..datasets.paths import figures_dir
 
-__all__ = ["SAVE_DPI", "save", "set_style"]
+if TYPE_CHECKING:
+    from pathlib import Path
+
+    from matplotlib.figure import Figure
+
+__all__ = ["SAVE_DPI", "SCHEME_STYLE", "save", "scheme_style", "set_style"]
 
 #: Resolution of the PNG files written to figures/.
 SAVE_DPI = 120
 
+#: How every figure draws each compensation scheme (:mod:`paperlib.orientation.schemes`):
+#: ``marker`` and ``color`` (the paper's Fig. 10: triangles without compensation, circles
+#: with the predictor of eq. 5; squares for the Smith predictor), ``legend`` (the heading
+#: loop's legend text) and ``short`` (a panel title). The position figures label a scheme
+#: by what the controller is fed, :data:`paperlib.orientation.schemes.SCHEME_LABELS`.
+SCHEME_STYLE: dict[str, dict[str, str]] = {
+    "none": {"marker": "^", "color": "C0", "legend": "PI, no compensation",
+             "short": "PI alone"},
+    "predictor": {"marker": "o", "color": "C3", "legend": "PI + predictor (eq. 5)",
+                  "short": "PI + predictor"},
+    "smith": {"marker": "s", "color": "C2", "legend": "PI + Smith predictor",
+              "short": "PI + Smith"},
+    "observer": {"marker": "D", "color": "C1", "legend": "PI + observer predictor",
+                 "short": "PI + observer"},
+}
 
-def set_style(dpi=100):
-    """Set one plain, readable style for every figure (``dpi`` for display)."""
+
+def scheme_style(scheme: str) -> dict[str, str]:
+    """The style of one scheme in :data:`SCHEME_STYLE`, with a clear error for an unknown one.
+
+    Parameters
+    ----------
+    scheme : str
+        ``"none"``, ``"predictor"``, ``"smith"`` or ``"observer"``.
+
+    Returns
+    -------
+    dict
+        ``marker``, ``color``, ``legend`` and ``short``.
+    """
+    if scheme not in SCHEME_STYLE:
+        raise ValueError(f"unknown scheme {scheme!r}; use one of {list(SCHEME_STYLE)}.")
+    return SCHEME_STYLE[scheme]
+
+
+def set_style(dpi: float = 100) -> None:
+    """Set one plain, readable style for every figure (``dpi`` for display).
+
+    Parameters
+    ----------
+    dpi : float
+        Resolution of the figures on screen [dots per inch].
+    """
     mpl.rcParams.update({
         "figure.dpi": dpi,
         "figure.figsize": (7.0, 4.0),
@@ -28,13 +76,25 @@ def set_style(dpi=100):
     })
 
 
-def save(fig, name):
+def save(fig: Figure, name: str) -> str:
     """Write ``fig`` to ``figures/<name>.png`` and return the path as a string
     relative to the figures folder (so notebook outputs hold no machine path).
 
     In a notebook, the page shows the file just written and the figure is
     closed, so it is drawn once, not a second time by the inline backend at
     the end of the cell: the figure in the notebook is the file in figures/.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure to write (at :data:`SAVE_DPI` dots per inch).
+    name : str
+        File name without the ``.png`` extension.
+
+    Returns
+    -------
+    str
+        ``"<name>.png"``.
     """
     path = figures_dir() / f"{name}.png"
     fig.savefig(path, dpi=SAVE_DPI)
@@ -42,7 +102,7 @@ def save(fig, name):
     return path.name
 
 
-def _show_in_notebook(fig, path):
+def _show_in_notebook(fig: Figure, path: Path) -> None:
     """Display the PNG at ``path`` at the figure's screen size and close ``fig`` (kernel only)."""
     try:
         from IPython import get_ipython

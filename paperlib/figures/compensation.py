@@ -1,30 +1,35 @@
 """Figures of notebook 08: orientation control with and without dead-time compensation (Fig. 10)."""
 
+from __future__ import annotations
+
 import itertools
+from typing import TYPE_CHECKING
 
 import matplotlib.pyplot as plt
 import matplotlib.ticker as mticker
 import numpy as np
 import pandas as pd
 
-__all__ = ["SCHEME_LABEL", "SCHEME_STYLE", "fig10", "plot_response_panels",
-           "plot_settling_vs_gain", "plot_settling_vs_noise"]
+from .common import SCHEME_STYLE, scheme_style
 
-#: Marker and colour of each scheme: the paper's triangles (no compensation) and circles
-#: (predictor of eq. 5); squares for the Smith predictor.
-SCHEME_STYLE = {"none": ("^", "C0"), "predictor": ("o", "C3"), "smith": ("s", "C2")}
-#: Legend text of each scheme.
-SCHEME_LABEL = {"none": "PI, no compensation", "predictor": "PI + predictor (eq. 5)",
-                "smith": "PI + Smith predictor"}
+if TYPE_CHECKING:
+    from collections.abc import Mapping
 
+    from matplotlib.figure import Figure
+    from numpy.typing import ArrayLike
 
-def _style(scheme):
-    if scheme not in SCHEME_STYLE:
-        raise ValueError(f"unknown scheme {scheme!r}; use one of {list(SCHEME_STYLE)}.")
-    return SCHEME_STYLE[scheme]
+__all__ = ["fig10", "plot_response_panels", "plot_settling_vs_gain", "plot_settling_vs_noise"]
 
 
-def fig10(runs, column="theta", t_max=15.0, zoom=2.0, ylim=(-0.2, 1.2), title=None):
+def _style(scheme: str) -> tuple[str, str, str]:
+    """Marker, colour and legend text of a scheme (:data:`.common.SCHEME_STYLE`)."""
+    style = scheme_style(scheme)
+    return style["marker"], style["color"], style["legend"]
+
+
+def fig10(runs: Mapping[str, pd.DataFrame], column: str = "theta", t_max: float = 15.0,
+          zoom: float | None = 2.0, ylim: tuple[float, float] = (-0.2, 1.2),
+          title: str | None = None) -> Figure:
     """Fig. 10: heading steps of the PI loops, with a zoom on the first seconds.
 
     Parameters
@@ -43,6 +48,7 @@ def fig10(runs, column="theta", t_max=15.0, zoom=2.0, ylim=(-0.2, 1.2), title=No
     ylim : tuple of float
         Heading axis [rad] (paper: -0.2 .. 1.2).
     title : str, optional
+        Title above the panels.
 
     Returns
     -------
@@ -58,9 +64,9 @@ def fig10(runs, column="theta", t_max=15.0, zoom=2.0, ylim=(-0.2, 1.2), title=No
         first = next(iter(runs.values()))
         ax.plot(first["t"], first["setpoint"], "k--", lw=0.8, label="set-point")
         for scheme, df in runs.items():
-            marker, colour = _style(scheme)
+            marker, colour, legend = _style(scheme)
             ax.plot(df["t"], df[column], marker=marker, color=colour, ms=3.5, lw=0.9,
-                    markevery=every, label=SCHEME_LABEL[scheme])
+                    markevery=every, label=legend)
         ax.set_xlim(0, t_end)
         ax.set_ylim(*ylim)
         ax.set_xlabel("t [s]")
@@ -74,7 +80,11 @@ def fig10(runs, column="theta", t_max=15.0, zoom=2.0, ylim=(-0.2, 1.2), title=No
     return fig
 
 
-def plot_response_panels(panels, setpoint=None, xlim=None, ylim=None, marks=None, ylabel=None):
+def plot_response_panels(panels: Mapping[str, Mapping[str, tuple[ArrayLike, ArrayLike]]],
+                         setpoint: float | None = None, xlim: tuple[float, float] | None = None,
+                         ylim: tuple[float, float] | None = None,
+                         marks: Mapping[str, float] | None = None,
+                         ylabel: str | None = None) -> Figure:
     """Side-by-side panels of responses: one panel per experiment, one curve per loop.
 
     Parameters
@@ -106,9 +116,9 @@ def plot_response_panels(panels, setpoint=None, xlim=None, ylim=None, marks=None
             ax.axhline(setpoint, color="k", ls="--", lw=0.8)
         for i, (label, (t, y)) in enumerate(curves.items()):
             if label in SCHEME_STYLE:
-                marker, colour = SCHEME_STYLE[label]
+                marker, colour, legend = _style(label)
                 ax.plot(t, y, marker=marker, color=colour, ms=3, lw=0.9,
-                        markevery=max(len(t) // 25, 1), label=SCHEME_LABEL[label])
+                        markevery=max(len(t) // 25, 1), label=legend)
             else:
                 ax.plot(t, y, color=f"C{i}", lw=1.0, label=label)
         if marks and title in marks:
@@ -126,7 +136,7 @@ def plot_response_panels(panels, setpoint=None, xlim=None, ylim=None, marks=None
     return fig
 
 
-def plot_settling_vs_noise(table, band=0.05):
+def plot_settling_vs_noise(table: pd.DataFrame, band: float = 0.05) -> Figure:
     """Median 5 % settling time on the robot against the camera's heading noise, with the range.
 
     Parameters
@@ -153,11 +163,11 @@ def plot_settling_vs_noise(table, band=0.05):
     width = 0.0008 * max(len(schemes) - 1, 1)
     for i, scheme in enumerate(schemes):
         part = table[table["scheme"] == scheme].sort_values("heading_noise_rad")
-        marker, colour = _style(scheme)
+        marker, colour, legend = _style(scheme)
         x = part["heading_noise_rad"].to_numpy(float) + (i - (len(schemes) - 1) / 2) * width
         med, lo, hi = (np.minimum(part[c].to_numpy(float), top) for c in ("median", "min", "max"))
         ax.errorbar(x, med, yerr=[med - lo, hi - med], marker=marker, color=colour, ms=5,
-                    lw=1.0, capsize=3, label=SCHEME_LABEL[scheme])
+                    lw=1.0, capsize=3, label=legend)
     ax.set_ylim(0.0, top * 1.05)
     ax.set_xlabel("camera heading noise [rad]")
     ax.set_ylabel(f"{band:.0%} settling time on the robot [s]")
@@ -166,7 +176,7 @@ def plot_settling_vs_noise(table, band=0.05):
     return fig
 
 
-def plot_settling_vs_gain(table, ratio=2.0, y_max=2.0):
+def plot_settling_vs_gain(table: pd.DataFrame, ratio: float = 2.0, y_max: float = 2.0) -> Figure:
     """Median 5 % settling time on the robot against ``Kp``, one curve per loop and horizon.
 
     Parameters
@@ -194,10 +204,10 @@ def plot_settling_vs_gain(table, ratio=2.0, y_max=2.0):
     fig, ax = plt.subplots(figsize=(5.6, 3.4))
     styles = itertools.cycle(["-", "--", ":", "-."])   # any number of curves
     for (scheme, h, factor), part in table.groupby(["scheme", "horizon", "factor"], sort=False):
-        marker, colour = _style(scheme)
+        marker, colour, legend = _style(scheme)
         part = part.sort_values("kp")
         med = np.minimum(part["settling_median"].to_numpy(float), y_max)
-        label = SCHEME_LABEL[scheme] + (f", h = {h}" if scheme != "none" else "")
+        label = legend + (f", h = {h}" if scheme != "none" else "")
         if table["factor"].nunique() > 1:
             label += f", factor {factor:g}"
         ax.plot(part["kp"], med, ls=next(styles) if scheme != "none" else "-", color=colour,

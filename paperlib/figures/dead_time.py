@@ -1,7 +1,10 @@
 """Figures of notebook 06: root loci with and without the dead time (Figs. 6, 7),
 and the stability limit against the delay."""
 
+from __future__ import annotations
+
 import math
+from typing import TYPE_CHECKING
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -9,10 +12,17 @@ from matplotlib.patches import Rectangle
 
 from ..orientation.rootlocus import RootLocus
 
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    import pandas as pd
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
 __all__ = ["fig6", "fig7", "plot_critical_gain_curve", "plot_root_locus"]
 
 
-def _draw_locus(ax, locus):
+def _draw_locus(ax: Axes, locus: RootLocus) -> None:
     """Unit circle, branches, open-loop poles and zeros, critical poles, into ``ax``."""
     w = np.linspace(0, 2 * np.pi, 721)
     ax.plot(np.cos(w), np.sin(w), color="0.55", linewidth=0.9, linestyle="--",
@@ -39,7 +49,8 @@ def _draw_locus(ax, locus):
     ax.set_ylabel("Im z")
 
 
-def plot_root_locus(locus, title=None, *, lim=1.1, zoom=None):
+def plot_root_locus(locus: RootLocus, title: str | None = None, *, lim: float = 1.1,
+                    zoom: tuple[float, float, float, float] | None = None) -> Figure:
     """Root locus of ``1 + K G(z) = 0`` with the unit circle and the critical gain marked.
 
     Draws a :class:`paperlib.orientation.rootlocus.RootLocus` (from
@@ -53,6 +64,7 @@ def plot_root_locus(locus, title=None, *, lim=1.1, zoom=None):
     locus : paperlib.orientation.rootlocus.RootLocus
         The locus of a discrete SISO open loop.
     title : str, optional
+        Title of the z-plane panel.
     lim : float
         The view is ``-lim .. lim`` on both axes (the paper shows -1..1).
     zoom : tuple of (float, float, float, float), optional
@@ -116,7 +128,8 @@ def plot_root_locus(locus, title=None, *, lim=1.1, zoom=None):
     return fig
 
 
-def fig6(locus, *, zoom=(0.5, 1.06, -0.3, 0.3)):
+def fig6(locus: RootLocus, *,
+         zoom: tuple[float, float, float, float] | None = (0.5, 1.06, -0.3, 0.3)) -> Figure:
     """Fig. 6: root locus of eq. (6) with the dead time.
 
     Parameters
@@ -137,7 +150,7 @@ def fig6(locus, *, zoom=(0.5, 1.06, -0.3, 0.3)):
     return plot_root_locus(locus, title=title, zoom=zoom)
 
 
-def fig7(locus):
+def fig7(locus: RootLocus) -> Figure:
     """Fig. 7: root locus of eq. (6) without the dead time, ``1 / ((z - 1)(z - p))``.
 
     Parameters
@@ -154,13 +167,14 @@ def fig7(locus):
     return plot_root_locus(locus, title=rf"Fig. 7: without dead time, $1 / ((z-1)(z-{p:.3f}))$")
 
 
-def _check_theta_locus(locus, make):
+def _check_theta_locus(locus: RootLocus, make: str) -> None:
     if not isinstance(locus, RootLocus) or locus.dead_time is None:
         raise ValueError(f"give the locus of eq. (6) as a RootLocus with its dead time, "
                          f"from paperlib.orientation.rootlocus.{make}; got {type(locus).__name__}.")
 
 
-def plot_critical_gain_curve(table, marks=(), paper_points=()):
+def plot_critical_gain_curve(table: pd.DataFrame, marks: Sequence[tuple[int, str]] = (),
+                             paper_points: Sequence[tuple[float, float, str]] = ()) -> Figure:
     """The stability limit against the dead time (a table of
     :func:`paperlib.orientation.stability.critical_gain_vs_delay`).
 

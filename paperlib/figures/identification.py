@@ -1,6 +1,11 @@
 """Figures of section 3: the step response and its dead time (Fig. 4), PRBS against a step,
-the sampling-time rule, the PRBS data (Fig. 5), ELS convergence, validation and residual tests,
-and the three experiments of section 3.1."""
+the sampling-time rule, the PRBS data (Fig. 5), ELS convergence, residual tests and the
+closed- against open-loop study of section 3.1 (the free-run comparison and the three
+considerations are in :mod:`paperlib.figures.validation`)."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -10,14 +15,24 @@ from .. import paper
 from ..model import OUTPUTS
 from .records import plot_record_panels
 
-__all__ = ["fig4", "fig5", "plot_dead_time_zoom", "plot_els_convergence", "plot_excitation",
-           "plot_open_closed_loop", "plot_prbs_vs_step_spectra", "plot_residual_tests",
-           "plot_sampling_time", "plot_validation"]
+if TYPE_CHECKING:
+    from collections.abc import Mapping, Sequence
+
+    import pandas as pd
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+    from numpy.typing import ArrayLike
+
+    from ..identify import ResidualCorrelations, SamplingTimeCheck
+    from ..signals import InputSpectrum
+
+__all__ = ["fig4", "fig5", "plot_dead_time_zoom", "plot_els_convergence", "plot_open_closed_loop",
+           "plot_prbs_vs_step_spectra", "plot_residual_tests", "plot_sampling_time"]
 
 _LABELS = {"x": "x [px]", "y": "y [px]", "theta": r"$\theta$ [rad]"}
 
 
-def _mark_dead_time(ax, step_time, dead_time, text=True):
+def _mark_dead_time(ax: Axes, step_time: float, dead_time: float, text: bool = True) -> None:
     onset = step_time + dead_time
     ax.axvspan(step_time, onset, color="C3", alpha=0.12, linewidth=0)
     ax.axvline(step_time, color="0.4", linewidth=0.8, linestyle=":")
@@ -28,7 +43,7 @@ def _mark_dead_time(ax, step_time, dead_time, text=True):
                     textcoords="offset points", color="C3", fontsize=8, va="center")
 
 
-def fig4(data, dead_time, t_max=2.5):
+def fig4(data: pd.DataFrame, dead_time: float, t_max: float = 2.5) -> Figure:
     """Fig. 4: the step response on three stacked panels, the dead time marked.
 
     Parameters
@@ -57,7 +72,9 @@ def fig4(data, dead_time, t_max=2.5):
     return fig
 
 
-def plot_dead_time_zoom(data, dead_time, column="x", pre_samples=None, band_sigmas=4.0, t_max=0.6):
+def plot_dead_time_zoom(data: pd.DataFrame, dead_time: float, column: str = "x",
+                        pre_samples: int | None = None, band_sigmas: float = 4.0,
+                        t_max: float = 0.6) -> Figure:
     """How to read the dead time by hand: the first second of one output, its noise band.
 
     Parameters
@@ -101,7 +118,8 @@ def plot_dead_time_zoom(data, dead_time, column="x", pre_samples=None, band_sigm
     return fig
 
 
-def plot_prbs_vs_step_spectra(prbs_spectrum, step_spectrum):
+def plot_prbs_vs_step_spectra(prbs_spectrum: InputSpectrum,
+                              step_spectrum: InputSpectrum) -> Figure:
     """Why PRBS: the two signals, their autocorrelations and their power spectra.
 
     Parameters
@@ -130,7 +148,8 @@ def plot_prbs_vs_step_spectra(prbs_spectrum, step_spectrum):
     return fig
 
 
-def plot_prbs_spectrum(frequency, measured, theory, f_3db, f_null):
+def plot_prbs_spectrum(frequency: ArrayLike, measured: ArrayLike, theory: ArrayLike,
+                       f_3db: float, f_null: float) -> Figure:
     """The power spectrum of a bit-held PRBS: estimate, formula, -3 dB point and first null.
 
     Parameters
@@ -162,12 +181,12 @@ def plot_prbs_spectrum(frequency, measured, theory, f_3db, f_null):
     return fig
 
 
-def plot_sampling_time(checks, T=paper.DT):
+def plot_sampling_time(checks: Mapping[str, SamplingTimeCheck], T: float = paper.DT) -> Figure:
     """The sampling-time rule of ref. [10]: autocorrelations, their first minima and the band.
 
     Parameters
     ----------
-    checks : dict
+    checks : mapping of str to paperlib.identify.SamplingTimeCheck
         Signal name -> :class:`paperlib.identify.SamplingTimeCheck`.
     T : float
         Sampling time to place in the bands [s].
@@ -211,7 +230,7 @@ def plot_sampling_time(checks, T=paper.DT):
     return fig
 
 
-def fig5(data, t_max=30.0):
+def fig5(data: pd.DataFrame, t_max: float = 30.0) -> Figure:
     """Fig. 5: part of the PRBS data used for estimation (inputs, x and y, unwrapped theta).
 
     Parameters
@@ -230,8 +249,9 @@ def fig5(data, t_max=30.0):
                          inputs_ylim=(-1.3 * amp, 1.3 * amp))
 
 
-def plot_els_convergence(history, paper_coefficients=None, coefficients=("a1", "b1", "b2"),
-                         margins=None):
+def plot_els_convergence(history: pd.DataFrame, paper_coefficients: pd.DataFrame | None = None,
+                         coefficients: Sequence[str] = ("a1", "b1", "b2"),
+                         margins: pd.DataFrame | None = None) -> Figure:
     """ELS iteration by iteration: each coefficient of each line against the iteration.
 
     Parameters
@@ -294,39 +314,7 @@ def plot_els_convergence(history, paper_coefficients=None, coefficients=("a1", "
     return fig
 
 
-def plot_validation(data, one_step, free_run, t_max=None):
-    """Measured outputs of a validation record against the one-step and free-run predictions.
-
-    Parameters
-    ----------
-    data : pandas.DataFrame
-        The validation record.
-    one_step, free_run : pandas.DataFrame
-        Predictions with columns ``x, y, theta`` on the same index
-        (``model.predict(data, 1)`` and ``model.simulate(...)``).
-    t_max : float, optional
-        Last time shown [s].
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        Three stacked axes (x, y, theta).
-    """
-    keep = np.ones(len(data), bool) if t_max is None else (data["t"] <= t_max).to_numpy()
-    t = data["t"].to_numpy()[keep]
-    fig, axes = plt.subplots(3, 1, sharex=True, figsize=(6.5, 5.2))
-    for ax, c in zip(axes, OUTPUTS, strict=True):
-        ax.plot(t, data[c].to_numpy()[keep], color="0.2", linewidth=1.2, label="measured")
-        ax.plot(t, one_step[c].to_numpy()[keep], ":", color="C0", label="one step ahead")
-        ax.plot(t, free_run[c].to_numpy()[keep], "--", color="C1", label="free run")
-        ax.set_ylabel(_LABELS[c])
-    axes[0].legend(loc="upper left", ncol=3)
-    axes[-1].set_xlabel("t [s]")
-    fig.align_ylabels(axes)
-    return fig
-
-
-def plot_residual_tests(corr, title=None):
+def plot_residual_tests(corr: ResidualCorrelations, title: str | None = None) -> Figure:
     """Residual autocorrelation and residual-input cross-correlation with the 95 % band.
 
     Parameters
@@ -334,6 +322,7 @@ def plot_residual_tests(corr, title=None):
     corr : paperlib.identify.ResidualCorrelations
         Residuals ``x, y, theta``, inputs ``u1, u2``.
     title : str, optional
+        Title above the grid.
 
     Returns
     -------
@@ -366,7 +355,7 @@ def plot_residual_tests(corr, title=None):
     return fig
 
 
-def plot_open_closed_loop(table):
+def plot_open_closed_loop(table: pd.DataFrame) -> Figure:
     """Consideration 1: the turn-rate gain error of each seed, closed against open loop.
 
     Parameters
@@ -393,37 +382,5 @@ def plot_open_closed_loop(table):
         ax.set_title(method.upper())
     axes[0, 0].set_ylabel("turn-gain error [%]")
     axes[0, 0].legend()
-    fig.tight_layout()
-    return fig
-
-
-def plot_excitation(summary):
-    """Considerations 2 and 3: collisions and identified gains against the PRBS amplitude.
-
-    Parameters
-    ----------
-    summary : pandas.DataFrame
-        Output of :func:`paperlib.studies.excitation_summary`.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        Three axes: collisions, speed gain (with walls, without, physical) and
-        turn gain (with and without walls).
-    """
-    a = summary.index.to_numpy()
-    fig, axes = plt.subplots(1, 3, figsize=(9.5, 2.7))
-    axes[0].plot(a, summary["collisions"], "o-")
-    axes[0].set(xlabel="PRBS amplitude", ylabel="collisions per record", title="collisions")
-    axes[1].plot(a, summary["speed_gain_walls"], "o-", label="with walls")
-    axes[1].plot(a, summary["speed_gain_free"], "s--", label="no walls")
-    axes[1].plot(a, summary["physical_speed_gain"], ":", color="0.3", label="physical")
-    axes[1].set(xlabel="PRBS amplitude", ylabel="px / sample / unit", title="x speed gain")
-    axes[1].legend()
-    axes[2].plot(a, summary["turn_gain_walls"], "o-", label="with walls")
-    axes[2].plot(a, summary["turn_gain_free"], "s--", label="no walls")
-    axes[2].set(xlabel="PRBS amplitude", ylabel="rad / sample / unit", title="turn gain")
-    for ax in axes:
-        ax.set_xticks(a, [f"{v:g}" for v in a])
     fig.tight_layout()
     return fig

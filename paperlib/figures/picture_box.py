@@ -10,11 +10,19 @@ first. This is a few lines on top of ipywidgets' own display protocol
 (``_repr_mimebundle_``): no library offers a widget with a static fallback.
 """
 
+from __future__ import annotations
+
 import base64
 import io
+from typing import TYPE_CHECKING, Any
 
 import ipywidgets
 import matplotlib.pyplot as plt
+
+if TYPE_CHECKING:
+    from collections.abc import Callable, Sequence
+
+    from matplotlib.figure import Figure
 
 __all__ = ["PictureBox", "RUN_TO_MOVE"]
 
@@ -34,14 +42,17 @@ class PictureBox(ipywidgets.VBox):
         :class:`matplotlib.figure.Figure` to store (it is closed afterwards).
     dpi : float
         Resolution of the stored PNG [dots per inch].
+    **kwargs
+        Passed to :class:`ipywidgets.VBox` (e.g. ``layout``).
     """
 
-    def __init__(self, children, picture, dpi=72, **kwargs):
+    def __init__(self, children: Sequence[ipywidgets.Widget], picture: Callable[[], Figure],
+                 dpi: float = 72, **kwargs: Any) -> None:
         super().__init__(children, **kwargs)
         self._picture = picture
         self._dpi = dpi
 
-    def _repr_mimebundle_(self, **kwargs):
+    def _repr_mimebundle_(self, **kwargs: Any) -> dict[str, Any]:
         bundle = super()._repr_mimebundle_(**kwargs)
         fig = self._picture()
         buffer = io.BytesIO()

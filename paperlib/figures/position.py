@@ -1,34 +1,99 @@
 """Figures of notebook 10: paths in the field drawn to scale, metrics against the dead time,
 several robots swapping places. They draw computed results and compute nothing."""
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.patches import Polygon, Rectangle
 
-__all__ = ["SCHEME_STYLE", "draw_robot", "plot_paths", "plot_swap", "plot_sweep"]
+from ..orientation.schemes import SCHEME_LABELS
+from .common import scheme_style
 
-#: Colour and label of each feed of the position controller.
-SCHEME_STYLE = {"camera": dict(color="C3", label="camera (no compensation)"),
-                "eq5": dict(color="C0", label="eq. (5) predictor"),
-                "observer": dict(color="C2", label="observer predictor")}
+if TYPE_CHECKING:
+    from collections.abc import Mapping, Sequence
+
+    import pandas as pd
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
+    from numpy.typing import ArrayLike
+
+__all__ = ["draw_field", "draw_robot", "feed_style", "heading_tip", "plot_paths", "plot_swap",
+           "plot_sweep", "robot_corners"]
 
 
-def draw_robot(ax, pose, robot_px, **style):
+def feed_style(scheme: str) -> dict[str, str]:
+    """Colour and label of one feed of the position controller.
+
+    Parameters
+    ----------
+    scheme : str
+        ``"none"``, ``"predictor"`` or ``"observer"``
+        (:data:`paperlib.orientation.schemes.PATH_SCHEMES`).
+
+    Returns
+    -------
+    dict
+        ``color`` (:data:`paperlib.figures.common.SCHEME_STYLE`) and ``label``
+        (:data:`paperlib.orientation.schemes.SCHEME_LABELS`), keywords of ``ax.plot``.
+    """
+    return {"color": scheme_style(scheme)["color"], "label": SCHEME_LABELS[scheme]}
+
+
+def draw_robot(ax: Axes, pose: Sequence[float] | np.ndarray, robot_px: tuple[float, float],
+               **style: Any) -> tuple[Polygon, Line2D]:
     """A robot's square footprint at ``pose`` (``x, y`` [px], ``theta``) with a heading tick.
 
     Returns the polygon and the tick line so an animation can move them.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Axes in image coordinates [px].
+    pose : array_like
+        ``x, y`` [px], ``theta`` [rad].
+    robot_px : tuple of float
+        Footprint ``(w, h)`` [px].
+    **style
+        Keywords of :class:`matplotlib.patches.Polygon` (``edgecolor``, ``linewidth``, ...);
+        the tick takes its ``edgecolor`` (or ``color``) and ``linestyle``.
+
+    Returns
+    -------
+    square : matplotlib.patches.Polygon
+        The footprint.
+    tick : matplotlib.lines.Line2D
+        The heading tick.
     """
-    corners = _corners(pose, robot_px)
+    corners = robot_corners(pose, robot_px)
     square = Polygon(corners, closed=True, **({"fill": False} | style))
     ax.add_patch(square)
-    tip = _tip(pose, robot_px)
+    tip = heading_tip(pose, robot_px)
     (tick,) = ax.plot([pose[0], tip[0]], [pose[1], tip[1]], color=style.get("edgecolor",
                       style.get("color", "k")), linewidth=1.0, linestyle=style.get("linestyle",
                                                                                       "-"))
     return square, tick
 
 
-def _corners(pose, robot_px):
+def robot_corners(pose: Sequence[float] | np.ndarray,
+                  robot_px: tuple[float, float]) -> np.ndarray:
+    """Corners of a robot's square footprint in the image.
+
+    Parameters
+    ----------
+    pose : array_like
+        ``x, y`` [px], ``theta`` [rad].
+    robot_px : tuple
+        Footprint ``(w, h)`` [px]: the robot's side in x and in y pixels.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(4, 2)`` [px].
+    """
     x, y, th = pose
     w, h = robot_px
     local = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]]) * 0.5
@@ -39,12 +104,37 @@ def _corners(pose, robot_px):
     return np.column_stack([x + dx * w, y + dy * h])
 
 
-def _tip(pose, robot_px):
+def heading_tip(pose: Sequence[float] | np.ndarray,
+                robot_px: tuple[float, float]) -> tuple[float, float]:
+    """End of the heading tick: 0.75 of the footprint ahead of the centre.
+
+    Parameters
+    ----------
+    pose : array_like
+        ``x, y`` [px], ``theta`` [rad].
+    robot_px : tuple
+        Footprint ``(w, h)`` [px].
+
+    Returns
+    -------
+    tuple of float
+        ``(x, y)`` [px].
+    """
     x, y, th = pose
     return x + 0.75 * robot_px[0] * np.cos(th), y + 0.75 * robot_px[1] * np.sin(th)
 
 
-def _field(ax, field_px, view_px):
+def draw_field(ax: Axes, field_px: tuple[float, float], view_px: tuple[float, float]) -> None:
+    """The field's outline in image coordinates (y grows downwards), to scale.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+    field_px : tuple
+        Field size ``(w, h)`` [px].
+    view_px : tuple
+        Part of the image shown, ``(w, h)`` from the origin [px].
+    """
     ax.add_patch(Rectangle((0, 0), *field_px, fill=False, linewidth=1.5, color="0.3"))
     ax.set_xlim(0, view_px[0])
     ax.set_ylim(view_px[1], 0)                 # image coordinates: y grows downwards
@@ -52,8 +142,10 @@ def _field(ax, field_px, view_px):
     ax.set_xlabel("x [px]")
 
 
-def plot_paths(panels, waypoints, start, field_px, robot_px, view_px=(350.0, 200.0),
-               every=40, ncols=3):
+def plot_paths(panels: Mapping[str, Mapping[str, np.ndarray]], waypoints: ArrayLike,
+               start: ArrayLike, field_px: tuple[float, float], robot_px: tuple[float, float],
+               view_px: tuple[float, float] = (350.0, 200.0), every: int = 40,
+               ncols: int = 3) -> Figure:
     """Actual trajectories in the field, drawn to scale, one panel per group of runs.
 
     Parameters
@@ -83,12 +175,12 @@ def plot_paths(panels, waypoints, start, field_px, robot_px, view_px=(350.0, 200
                                                     + 0.9 * nrows), squeeze=False)
     points = np.vstack([np.asarray(start)[:2], waypoints])
     for ax, (title, runs) in zip(axes.flat, panels.items(), strict=False):
-        _field(ax, field_px, view_px)
+        draw_field(ax, field_px, view_px)
         ax.plot(points[:, 0], points[:, 1], color="0.6", linestyle="--", linewidth=1.0,
                 label="path")
         ax.plot(*np.asarray(waypoints).T, "x", color="k", markersize=6)
         for scheme, poses in runs.items():
-            style = SCHEME_STYLE[scheme]
+            style = feed_style(scheme)
             ax.plot(poses[:, 0], poses[:, 1], color=style["color"], linewidth=1.2,
                     label=style["label"])
             for k in range(0, len(poses), every):
@@ -104,7 +196,8 @@ def plot_paths(panels, waypoints, start, field_px, robot_px, view_px=(350.0, 200
     return fig
 
 
-def plot_sweep(summary, metrics, labels=None):
+def plot_sweep(summary: pd.DataFrame, metrics: Sequence[str],
+               labels: Mapping[str, str] | None = None) -> Figure:
     """Metrics against the dead time: median and range over the seeds, one line per scheme.
 
     Parameters
@@ -133,7 +226,7 @@ def plot_sweep(summary, metrics, labels=None):
             high = rows[(m, "max")].to_numpy(dtype=float) - med
             offset = (i - (len(schemes) - 1) / 2) * 0.35
             ax.errorbar(np.asarray(delays) + offset, med, yerr=[low, high], marker="o",
-                        capsize=3, **SCHEME_STYLE[s])
+                        capsize=3, **feed_style(s))
         ax.set_xticks(delays)
         ax.set_xlabel("dead time d [samples]")
         ax.set_ylabel(labels.get(m, m))
@@ -142,7 +235,10 @@ def plot_sweep(summary, metrics, labels=None):
     return fig
 
 
-def plot_swap(panels, goals, field_px, robot_px, view_px=None, every=40, ncols=3):
+def plot_swap(panels: Mapping[str, np.ndarray], goals: Sequence[Sequence[float]] | np.ndarray,
+              field_px: tuple[float, float], robot_px: tuple[float, float],
+              view_px: tuple[float, float, float, float] | None = None, every: int = 40,
+              ncols: int = 3) -> Figure:
     """Several robots swapping places: the trajectories of each field, to scale.
 
     Parameters
@@ -157,6 +253,8 @@ def plot_swap(panels, goals, field_px, robot_px, view_px=None, every=40, ncols=3
         ``(x0, x1, y0, y1)`` shown; default the whole field.
     every : int
         Draw the robots every ``every`` samples.
+    ncols : int
+        Panels per row.
 
     Returns
     -------
@@ -169,7 +267,7 @@ def plot_swap(panels, goals, field_px, robot_px, view_px=None, every=40, ncols=3
     fig, axes = plt.subplots(nrows, ncols, figsize=(3.6 * ncols, 3.6 * nrows * (y1 - y0)
                                                     / (x1 - x0) + 0.5 * nrows), squeeze=False)
     for ax, (title, poses) in zip(axes.flat, panels.items(), strict=False):
-        _field(ax, field_px, field_px)
+        draw_field(ax, field_px, field_px)
         ax.set_xlim(x0, x1)
         ax.set_ylim(y1, y0)
         for r in range(poses.shape[1]):

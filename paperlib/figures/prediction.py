@@ -1,10 +1,20 @@
 """Figures of notebook 07: the predictor's block diagram (Fig. 8), the predicted
 trajectory (Fig. 9) and the prediction error against the horizon."""
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
 import matplotlib.pyplot as plt
 from matplotlib.patches import Circle, FancyBboxPatch
 
 from .records import plot_field_view
+
+if TYPE_CHECKING:
+    from collections.abc import Mapping, Sequence
+
+    import pandas as pd
+    from matplotlib.figure import Figure
 
 __all__ = ["fig8", "fig9", "plot_prediction_error"]
 
@@ -30,7 +40,7 @@ def _arrow(ax, points, text=None, text_at=None, ha="center", va="bottom"):
         ax.text(*(text_at or points[0]), text, ha=ha, va=va, fontsize=8)
 
 
-def fig8(delay=8):
+def fig8(delay: int = 8) -> Figure:
     """Fig. 8: dead-time compensation by prediction, as a block diagram.
 
     The controller acts on the predictor's ``x(k+d), y(k+d), theta(k+d)``
@@ -92,7 +102,9 @@ def fig8(delay=8):
     return fig
 
 
-def fig9(data, predictions, field_px, robot_px, view_px=(350.0, 200.0), every=None):
+def fig9(data: pd.DataFrame, predictions: Mapping[str, pd.DataFrame],
+         field_px: tuple[float, float], robot_px: tuple[float, float],
+         view_px: tuple[float, float] = (350.0, 200.0), every: int | None = None) -> Figure:
     """Fig. 9: a measured trajectory (solid) and its k-step-ahead prediction (dotted).
 
     One panel per prediction, side by side, on the same axes.
@@ -139,7 +151,8 @@ def fig9(data, predictions, field_px, robot_px, view_px=(350.0, 200.0), every=No
     return fig
 
 
-def plot_prediction_error(tables, marks=()):
+def plot_prediction_error(tables: Mapping[str, pd.DataFrame],
+                          marks: Sequence[tuple[int, str]] = ()) -> Figure:
     """RMSE of the prediction against the horizon, one panel per output.
 
     Parameters

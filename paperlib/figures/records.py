@@ -1,14 +1,25 @@
 """Plot primitives for recorded data: stacked time panels and the field seen from the camera."""
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.patches import Rectangle
 
+if TYPE_CHECKING:
+    import pandas as pd
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
 __all__ = ["plot_field_view", "plot_record_panels"]
 
 
-def plot_record_panels(data, t_max=None, title=None, inputs_ylim=None, position_ylim=None,
-                  theta_ylim=None):
+def plot_record_panels(data: pd.DataFrame, t_max: float | None = None, title: str | None = None,
+                       inputs_ylim: tuple[float, float] | None = None,
+                       position_ylim: tuple[float, float] | None = None,
+                       theta_ylim: tuple[float, float] | None = None) -> Figure:
     """Three stacked panels on a shared time axis, as in the paper's Figs. 4 and 5.
 
     Parameters
@@ -18,8 +29,9 @@ def plot_record_panels(data, t_max=None, title=None, inputs_ylim=None, position_
     t_max : float, optional
         Show ``0 <= t <= t_max`` seconds only.
     title : str, optional
-    inputs_ylim, position_ylim, theta_ylim : tuple, optional
-        Axis limits of the three panels.
+        Title above the top panel.
+    inputs_ylim, position_ylim, theta_ylim : tuple of float, optional
+        Axis limits ``(bottom, top)`` of the three panels [command units], [px], [rad].
 
     Returns
     -------
@@ -50,8 +62,10 @@ def plot_record_panels(data, t_max=None, title=None, inputs_ylim=None, position_
     return fig
 
 
-def plot_field_view(data, field_px=(350.0, 200.0), robot_px=None, every=None, ax=None,
-               label="measured", **line_style):
+def plot_field_view(data: pd.DataFrame, field_px: tuple[float, float] = (350.0, 200.0),
+                    robot_px: tuple[float, float] | None = None, every: int | None = None,
+                    ax: Axes | None = None, label: str = "measured",
+                    **line_style: Any) -> Figure:
     """The trajectory in the image plane, drawn to scale (y pointing down, as the camera sees it).
 
     Parameters
@@ -66,6 +80,10 @@ def plot_field_view(data, field_px=(350.0, 200.0), robot_px=None, every=None, ax
         Draw the robot every ``every`` samples (default: 8 poses along the path).
     ax : matplotlib.axes.Axes, optional
         Draw into this axes (for overlays such as predictions).
+    label : str
+        Legend label of the path.
+    **line_style
+        Passed to :meth:`matplotlib.axes.Axes.plot` for the path.
 
     Returns
     -------

@@ -1,13 +1,22 @@
 """Figures of notebook 01: the simulated robot beside the paper's model."""
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
 import matplotlib.pyplot as plt
 
 from .records import plot_field_view
 
+if TYPE_CHECKING:
+    import pandas as pd
+    from matplotlib.figure import Figure
+
 __all__ = ["plot_manoeuvre"]
 
 
-def plot_manoeuvre(measured, simulated, field_px, robot_px):
+def plot_manoeuvre(measured: pd.DataFrame, simulated: pd.DataFrame,
+                   field_px: tuple[float, float], robot_px: tuple[float, float]) -> Figure:
     """A scripted manoeuvre seen by the camera, beside eq. (5) run free on the same commands.
 
     Parameters

@@ -2,11 +2,23 @@
 whiteness, the Monte Carlo over camera noise and the three considerations of
 section 3.1. Each takes computed results and computes nothing."""
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.ticker import NullFormatter
 
 from ..model import OUTPUTS
+
+if TYPE_CHECKING:
+    from collections.abc import Mapping
+
+    import pandas as pd
+    from matplotlib.figure import Figure
+
+    from ..identify import ResidualCorrelations
 
 __all__ = ["plot_considerations", "plot_free_run_comparison", "plot_monte_carlo",
            "plot_whiteness_panels"]
@@ -14,7 +26,8 @@ __all__ = ["plot_considerations", "plot_free_run_comparison", "plot_monte_carlo"
 _LABELS = {"x": "x [px]", "y": "y [px]", "theta": r"$\theta$ [rad]"}
 
 
-def plot_free_run_comparison(data, runs, t_max=None):
+def plot_free_run_comparison(data: pd.DataFrame, runs: Mapping[str, pd.DataFrame],
+                             t_max: float | None = None) -> Figure:
     """Measured outputs of a record against the free runs of several models.
 
     Parameters
@@ -47,7 +60,7 @@ def plot_free_run_comparison(data, runs, t_max=None):
     return fig
 
 
-def plot_whiteness_panels(correlations):
+def plot_whiteness_panels(correlations: Mapping[str, ResidualCorrelations]) -> Figure:
     """Residual autocorrelations with the 95 % band, one axes per line, one marker per set.
 
     Parameters
@@ -78,8 +91,9 @@ def plot_whiteness_panels(correlations):
     return fig
 
 
-def plot_monte_carlo(coefficients, derived, reference_derived, line="theta", coefficient="a1",
-                     paper_critical=None):
+def plot_monte_carlo(coefficients: pd.DataFrame, derived: pd.DataFrame,
+                     reference_derived: Mapping[str, float], line: str = "theta",
+                     coefficient: str = "a1", paper_critical: float | None = None) -> Figure:
     """Monte Carlo over camera noise: one coefficient's error and the critical gain per method.
 
     Parameters
@@ -125,7 +139,7 @@ def plot_monte_carlo(coefficients, derived, reference_derived, line="theta", coe
     return fig
 
 
-def plot_considerations(summary):
+def plot_considerations(summary: Mapping[str, pd.DataFrame]) -> Figure:
     """The three considerations of section 3.1, one panel each.
 
     Parameters

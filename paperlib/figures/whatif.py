@@ -6,22 +6,34 @@ change of a slider, and it computes with :mod:`paperlib.studies.whatif`, as the
 sweeps do.
 """
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.colors import LogNorm
 from matplotlib.ticker import NullLocator
 
 from .. import paper
+from .common import SCHEME_STYLE
 
-__all__ = ["SCHEME_COLOURS", "interactive_panel", "plot_delay_mismatch", "plot_estimator_bias",
+if TYPE_CHECKING:
+    from collections.abc import Mapping
+
+    import pandas as pd
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+    from ..model import RobotModel
+    from .picture_box import PictureBox
+
+__all__ = ["interactive_panel", "plot_delay_mismatch", "plot_estimator_bias",
            "plot_response_and_locus", "plot_stability_limits_vs_delay", "plot_stability_map"]
 
-#: Colours of the schemes, shared by every figure of the module.
-SCHEME_COLOURS = {"none": "C0", "predictor": "C1", "smith": "C2"}
-_SCHEME_NAMES = {"none": "PI alone", "predictor": "PI + predictor", "smith": "PI + Smith"}
 
 
-def _log_scale(ax, x=False, y=True):
+def _log_scale(ax: Axes, x: bool = False, y: bool = True) -> None:
     """Logarithmic scale on the chosen axes of ``ax``, labelled by decade, without minor ticks.
 
     The minor ticks of a log axis (eight per decade, each a tick object, labelled
@@ -36,7 +48,9 @@ def _log_scale(ax, x=False, y=True):
         ax.yaxis.set_minor_locator(NullLocator())
 
 
-def plot_stability_map(table, markers=None, critical=None):
+def plot_stability_map(table: pd.DataFrame,
+                       markers: Mapping[str, tuple[str, float, float]] | None = None,
+                       critical: Mapping[str, float] | None = None) -> Figure:
     """Where the PI loop is stable in the (Kp, Ki) plane, and how well it follows a step.
 
     Parameters
@@ -87,7 +101,7 @@ def plot_stability_map(table, markers=None, critical=None):
         if shown_markers:
             ax.legend(loc="upper left", fontsize=7)
         _log_scale(ax, x=True, y=True)
-        ax.set_title(_SCHEME_NAMES.get(scheme, scheme))
+        ax.set_title(SCHEME_STYLE[scheme]["short"] if scheme in SCHEME_STYLE else scheme)
         ax.set_xlabel(r"$K_p$ [u/rad]")
         ax.grid(False)
     axes[0, 0].set_ylabel(r"$K_i$ [u/rad per sample]")
@@ -96,7 +110,7 @@ def plot_stability_map(table, markers=None, critical=None):
     return fig
 
 
-def plot_delay_mismatch(table):
+def plot_delay_mismatch(table: pd.DataFrame) -> Figure:
     """IAE of a set-point step against the error in the delay the controller assumes.
 
     Parameters
@@ -133,9 +147,10 @@ def plot_delay_mismatch(table):
     return fig
 
 
-def plot_stability_limits_vs_delay(table, paper_with_delay=paper.CRITICAL_GAIN_WITH_DELAY,
-                           paper_no_delay=paper.CRITICAL_GAIN_NO_DELAY,
-                           paper_delay=paper.DELAY):
+def plot_stability_limits_vs_delay(table: pd.DataFrame,
+                                   paper_with_delay: float = paper.CRITICAL_GAIN_WITH_DELAY,
+                                   paper_no_delay: float = paper.CRITICAL_GAIN_NO_DELAY,
+                                   paper_delay: int = paper.DELAY) -> Figure:
     """The stability limit of the loop against the delay, in both conventions.
 
     Parameters
@@ -168,10 +183,11 @@ def plot_stability_limits_vs_delay(table, paper_with_delay=paper.CRITICAL_GAIN_W
     ax_k.set_ylabel("critical gain K of the monic locus")
     ax_k.set_title("root locus of eq. (6): K / ((z-1)(z-0.564))")
     ax_k.legend(loc="upper right")
-    ax_p.plot(d, table["kp_plain"], "o-", ms=3, color=SCHEME_COLOURS["none"], label="PI alone")
-    ax_p.plot(d, table["kp_predictor"], "-", color=SCHEME_COLOURS["predictor"],
+    ax_p.plot(d, table["kp_plain"], "o-", ms=3, color=SCHEME_STYLE["none"]["color"],
+              label=SCHEME_STYLE["none"]["short"])
+    ax_p.plot(d, table["kp_predictor"], "-", color=SCHEME_STYLE["predictor"]["color"],
               label="PI + predictor, right delay")
-    ax_p.plot(d, table["kp_predictor_fixed"], "s--", ms=3, color="C3",
+    ax_p.plot(d, table["kp_predictor_fixed"], "s--", ms=3, color="C1",
               label=f"PI + predictor assuming d = {paper_delay}")
     _log_scale(ax_p)
     ax_p.set_xlabel("true delay D [samples]")
@@ -182,14 +198,14 @@ def plot_stability_limits_vs_delay(table, paper_with_delay=paper.CRITICAL_GAIN_W
     return fig
 
 
-def plot_estimator_bias(summary, coefficient="a1"):
+def plot_estimator_bias(summary: pd.DataFrame, coefficient: str = "a1") -> Figure:
     """Bias of least squares and extended least squares against the noise level.
 
     Parameters
     ----------
     summary : pandas.DataFrame
-        :func:`paperlib.studies.whatif.bias_summary` of an
-        :func:`~paperlib.studies.whatif.estimator_bias` table.
+        :func:`paperlib.studies.monte_carlo.bias_summary` of the Monte Carlo of
+        :func:`~paperlib.studies.monte_carlo.coloured_records`.
     coefficient : str
         The coefficient shown on every line (``a1`` carries the bias).
 
@@ -221,7 +237,7 @@ def plot_estimator_bias(summary, coefficient="a1"):
     return fig
 
 
-def plot_response_and_locus(result, t_max=5.0):
+def plot_response_and_locus(result: Mapping[str, Any], t_max: float = 5.0) -> Figure:
     """A set-point step of one loop and its closed-loop poles as Kp sweeps up to beyond the limit.
 
     Parameters
@@ -276,7 +292,8 @@ def plot_response_and_locus(result, t_max=5.0):
     return fig
 
 
-def interactive_panel(model, kp=0.015, ki=0.0, predictor=False, gain_error=0.0):
+def interactive_panel(model: RobotModel, kp: float = 0.015, ki: float = 0.0,
+                      predictor: bool = False, gain_error: float = 0.0) -> PictureBox:
     """Sliders for the delays, gains, predictor and model error over one loop.
 
     Redraws :func:`plot_response_and_locus` on every change.

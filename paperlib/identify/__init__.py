@@ -8,8 +8,10 @@ The order of the paper's section 3:
    Aguirre (1995), the paper's ref. [10].
 3. :func:`fit_ls` and :func:`fit_els` estimate the twelve coefficients of
    eq. (4) by least squares and by extended least squares (the paper's
-   method: 10 iterations, eq. 5). Both build their regressors with the one
-   single-output ARX builder :func:`arx_regressors`.
+   method: 10 iterations, eq. 5). Every estimator and the structure scans
+   build their regressors with the one ARX builder :func:`arx_regressors`
+   (:func:`line_regressors` for a line of a dataset) and solve in its
+   velocity basis (module ``regressors``).
 4. :func:`fit_iv` (instrumental variables) and :func:`fit_pem` (the
    prediction-error method, ARMAX or output error) estimate the same
    structure without the bias that measurement noise gives least squares;
@@ -20,27 +22,33 @@ The order of the paper's section 3:
    whiteness and residual-input independence with their 95 % bands;
    :func:`validation_residuals`, :func:`whiteness_summary` and
    :func:`prediction_error_vs_horizon` are the same checks as tables;
-   :func:`validation_scores` and :func:`whiteness_table` compare several models.
+   :func:`validation_scores` and :func:`whiteness_table` compare several models
+   (module ``validation``: predictions and fit; module ``residuals``: the
+   residual tests).
 6. :func:`delay_scan` and :func:`structure_scan` choose the delay and the
    structure by information criteria and validation error.
 
 One file per estimator family: ``least_squares`` (LS, ELS), ``iv``, ``pem``;
-``regressors``, ``delay``, ``sampling``, ``validation``, ``model_checks``, ``selection``.
+``regressors``, ``delay``, ``sampling``, ``validation``, ``residuals``, ``selection``;
+``common`` holds the helpers they share. Defaults such as the delay come from
+:mod:`paperlib.paper`.
 """
 
 from .common import INPUT_FACTOR, NA
 from .delay import delay_samples, estimate_delay
 from .iv import fit_iv, iv_instruments
 from .least_squares import COND_LIMIT, NOISE_TOL, fit_els, fit_ls, spr_margin, spr_margin_history
-from .model_checks import (
-    prediction_error_vs_horizon,
+from .pem import NOISE_MODELS, fit_pem, reflect_into_unit_circle
+from .regressors import arx_regressors, line_regressors
+from .residuals import (
+    ResidualCorrelations,
+    ljung_box,
+    normalised_autocorrelation,
+    residual_correlations,
     validation_residuals,
-    validation_scores,
     whiteness_summary,
     whiteness_table,
 )
-from .pem import NOISE_MODELS, fit_pem, reflect_into_unit_circle
-from .regressors import arx_regressors, line_regressors
 from .sampling import SamplingTimeCheck, sampling_time_check
 from .selection import (
     ESTIMATORS,
@@ -50,14 +58,7 @@ from .selection import (
     information_criteria,
     structure_scan,
 )
-from .validation import (
-    ResidualCorrelations,
-    fit_metrics,
-    ljung_box,
-    normalised_autocorrelation,
-    residual_correlations,
-    validate,
-)
+from .validation import fit_metrics, prediction_error_vs_horizon, validate, validation_scores
 
 __all__ = [
     "COND_LIMIT",

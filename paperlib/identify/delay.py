@@ -1,16 +1,30 @@
 """The dead time read off a step response (Fig. 4), in seconds and in samples."""
 
 import numpy as np
+import pandas as pd
+from numpy.typing import ArrayLike
 
 from .common import check_count
 
 __all__ = ["delay_samples", "estimate_delay"]
 
 
-def delay_samples(dead_time, dt):
+def delay_samples(dead_time: float, dt: float) -> int:
     """A dead time [s] as a whole number of samples of ``dt`` [s] (rounded, at least 1).
 
     The paper: 215 ms at 27 ms gives ``d = 8``.
+
+    Parameters
+    ----------
+    dead_time : float
+        The dead time [s], >= 0.
+    dt : float
+        The sampling time [s], > 0.
+
+    Returns
+    -------
+    int
+        The delay ``d`` [samples], at least 1.
     """
     if not (np.isfinite(dead_time) and dead_time >= 0):
         raise ValueError(f"dead_time must be a finite time >= 0 s, got {dead_time!r}.")
@@ -27,7 +41,9 @@ def _step_responses(length, poles, response):
     return np.cumsum(lag, axis=1) if response == "integrating" else lag
 
 
-def estimate_delay(t, u, y, threshold=None, window=20, response="integrating", drift=False):
+def estimate_delay(t: ArrayLike, u: ArrayLike, y: ArrayLike | pd.DataFrame,
+                   threshold: float | None = None, window: int = 20,
+                   response: str = "integrating", drift: bool = False) -> float:
     """Dead time [s] of a step response: from the input step to the start of the output's answer.
 
     Method: the step time is the first sample at which ``u`` differs from

@@ -20,20 +20,22 @@ efficient.
 
 import numpy as np
 import pandas as pd
+from numpy.typing import ArrayLike
 
+from .. import paper
 from ..model import COEFFICIENT_NAMES, OUTPUTS, RobotModel
-from .common import NA, check_count
-from .least_squares import _prepare, fit_ls
-from .pem import _FROM_GAMMA, _OutputErrorLine
-from .regressors import _line_regressors
+from .common import NA, check_count, prepare_fit
+from .least_squares import fit_ls
+from .pem import lagged_simulation, simulate_line
+from .regressors import from_velocity, line_regressors, velocity_map, velocity_regressors
 
-__all__ = ["fit_iv", "iv_instruments"]
+__all__ = ["IV_COND_LIMIT", "fit_iv", "iv_instruments"]
 
 #: Largest condition number accepted for the scaled instrument cross-product matrix.
 IV_COND_LIMIT = 1e8
 
 
-def iv_instruments(phi, target, beta):
+def iv_instruments(phi: np.ndarray, target: np.ndarray, beta: ArrayLike) -> np.ndarray:
     """Instruments of one line from a noise-free simulation of the model ``beta``.
 
     Parameters
@@ -41,31 +43,27 @@ def iv_instruments(phi, target, beta):
     phi : numpy.ndarray, shape (n, 4)
         The regressors of the line (:func:`paperlib.identify.line_regressors`).
     target : numpy.ndarray, shape (n,)
-        The measured output on the same rows.
+        The measured output on the same rows [px or rad] (not used: the
+        instruments depend on the inputs and the first outputs only).
     beta : array_like
-        ``a1, a2, b1, b2`` of the auxiliary model.
+        ``a1, a2, b1, b2`` of the auxiliary model (dimensionless).
 
     Returns
     -------
     numpy.ndarray, shape (n, 4)
-        ``yhat[k-1], yhat[k-2]`` (the simulation, started from the measured
+        ``yhat[k-1], yhat[k-2]`` (the simulation of
+        :func:`paperlib.identify.pem.simulate_line`, started from the measured
         first outputs) and the input columns of ``phi`` unchanged.
     """
-    line = _OutputErrorLine(phi, target, 0)
-    yhat, _ = line._simulate(np.asarray(beta, dtype=float))
     z = phi.copy()
-    for i in range(1, NA + 1):
-        z[:i, i - 1] = line.initial[:i][::-1]
-        z[i:, i - 1] = yhat[:-i]
+    z[:, :NA] = lagged_simulation(simulate_line(phi, beta), phi[0, :NA])
     return z
 
 
 def _solve_iv(z, phi, target):
     """``beta = (Z^T Phi)^-1 Z^T y`` in the velocity basis of least squares, with scaling."""
-    basis = phi.copy()
-    basis[:, 1] = phi[:, 0] - phi[:, 1]
-    zb = z.copy()
-    zb[:, 1] = z[:, 0] - z[:, 1]
+    basis, velocity = velocity_regressors(phi, target)
+    zb = velocity_regressors(z)
     s_phi = 1.0 / np.linalg.norm(basis, axis=0)
     s_z = 1.0 / np.linalg.norm(zb, axis=0)
     m = (zb * s_z).T @ (basis * s_phi)
@@ -74,13 +72,12 @@ def _solve_iv(z, phi, target):
         raise ValueError(f"the instrument matrix Z^T Phi is singular (condition number "
                          f"{cond:.3g}): the instruments are not correlated with the regressors; "
                          "excite both inputs independently (e.g. two PRBS with different seeds).")
-    gamma = s_phi * np.linalg.solve(m, (zb * s_z).T @ (target - phi[:, 0]))
-    a1, a2 = gamma[0] + gamma[1] + 1.0, -gamma[1]
-    beta = np.r_[a1, a2, gamma[2:]]
+    gamma = s_phi * np.linalg.solve(m, (zb * s_z).T @ velocity)
+    beta = from_velocity(gamma, offset_first=False)
     return beta, m, s_phi, s_z, zb, cond
 
 
-def fit_iv(data, delay=8, passes=1):
+def fit_iv(data: pd.DataFrame, delay: int = paper.DELAY, passes: int = 1) -> RobotModel:
     """Instrumental-variable estimate of the eq. (4) model (auxiliary-model instruments).
 
     Parameters
@@ -109,7 +106,7 @@ def fit_iv(data, delay=8, passes=1):
         inputs that do not excite the model.
     """
     passes = check_count(passes, "passes", 1)
-    clean, delay, dt = _prepare(data, delay, NA + 2)
+    clean, delay, dt = prepare_fit(data, delay, NA + 2)
     ls = fit_ls(clean, delay=delay)
     coefficients, stderr = {}, {}
     residuals = pd.DataFrame(np.nan, index=data.index, columns=list(OUTPUTS))
@@ -117,7 +114,7 @@ def fit_iv(data, delay=8, passes=1):
                        "(least squares first), no prefilter",
             "passes": passes, "condition": {}, "sigma": {}}
     for line in OUTPUTS:
-        phi, target, rows = _line_regressors(clean, line, delay)
+        phi, target, rows = line_regressors(clean, line, delay, validated=True)
         beta = ls.coefficients[line].to_numpy()
         for _ in range(passes):
             z = iv_instruments(phi, target, beta)
@@ -129,7 +126,8 @@ def fit_iv(data, delay=8, passes=1):
         m_inv = np.linalg.inv(m)
         zz = (zb * s_z).T @ (zb * s_z)
         cov_g = sigma2 * (s_phi[:, None] * (m_inv @ zz @ m_inv.T) * s_phi[None, :])
-        cov = _FROM_GAMMA @ cov_g @ _FROM_GAMMA.T
+        to_beta = velocity_map(len(beta))
+        cov = to_beta @ cov_g @ to_beta.T
         coefficients[line] = beta
         stderr[line] = np.sqrt(np.clip(np.diag(cov), 0.0, None))
         values = np.full(len(clean), np.nan)

@@ -4,10 +4,10 @@ import numpy as np
 import pandas as pd
 from scipy import linalg
 
-from ..datasets.schema import DataError, check_delay, sampling_time, validate_data
+from .. import paper
 from ..model import COEFFICIENT_NAMES, OUTPUTS, RobotModel
-from .common import EXCITE, NA, check_count, column_names
-from .regressors import _line_regressors
+from .common import EXCITE, NA, check_count, column_names, prepare_fit
+from .regressors import from_velocity, line_regressors, velocity_map, velocity_regressors
 
 #: ELS drops its noise terms when ``||e|| <= NOISE_TOL ||y||`` (noiseless data).
 NOISE_TOL = 1e-10
@@ -28,12 +28,10 @@ class _LineSolver:
 
     The numerics, in order:
 
-    * a change of basis makes the problem well conditioned: ``y[k-1]`` and
-      ``y[k-2]`` (positions of hundreds of pixels, nearly equal) become
-      ``y[k-1]`` and ``y[k-1] - y[k-2]`` (the velocity), and the target
-      becomes ``y[k] - y[k-1]``. The residual and the fitted model are the
-      same; the condition number of the column-scaled regressors drops from
-      about 1e3-1e4 to about 2, so the normal equations lose nothing;
+    * the velocity basis of :mod:`paperlib.identify.regressors` makes the
+      problem well conditioned (:func:`velocity_regressors`): the condition
+      number of the column-scaled regressors drops from about 1e3-1e4 to
+      about 2, so the normal equations lose nothing;
     * the Gram matrix ``A^T A`` of the N x (p + 1 + q) array
       ``A = [process | target | noise]`` is formed with BLAS, the process
       block once and, per iteration, only the q new columns (one
@@ -52,11 +50,7 @@ class _LineSolver:
             a[:, p + 1:] = 0.0
         else:
             a = np.zeros(shape, order="F")
-        a[:, 0] = phi[:, 0]
-        for i in range(1, na):
-            np.subtract(phi[:, i - 1], phi[:, i], out=a[:, i])
-        a[:, na:p] = phi[:, na:]
-        np.subtract(target, phi[:, 0], out=a[:, p])
+        velocity_regressors(phi, target, na=na, out=a)     # columns 0..p of a
         self.a = a
         self.gram = np.zeros((p + 1 + q, p + 1 + q))
         block = a[:, :p + 1]
@@ -64,13 +58,8 @@ class _LineSolver:
         self.target_norm = float(np.sqrt(target @ target))
         self._residual = np.empty(n)
         self._column = np.empty(p + 1 + q)
-        # beta = M^-1 gamma maps the coefficients of the changed basis back
-        # to those of y[k-1], ..., y[k-na]:  y[k-j] = y[k-1] - sum_{i<j} dy[k-i].
-        m = np.eye(p)
-        m[0, :na] = 1.0
-        for j in range(na):
-            m[1:j + 1, j] = -1.0
-        self.m_inv = np.linalg.inv(m)
+        # maps the coefficients (and covariances) of the velocity basis back to y[k-1..k-na]
+        self.m_inv = velocity_map(p, na)
 
     def set_noise(self, residual):
         """Write the lagged residuals e[k-1..k-q] (zero before the first row)."""
@@ -121,9 +110,7 @@ class _LineSolver:
 
     def process_coefficients(self, gamma):
         """Coefficients a1..a_na, b1, b2, ... of the original regressors."""
-        g = np.array(gamma[:self.p], dtype=float)
-        g[0] += 1.0                      # the target was y[k] - y[k-1]
-        return self.m_inv @ g
+        return from_velocity(gamma[:self.p], self.na)
 
     def stderr(self, residual, chol, q_active):
         """Standard errors sqrt(diag(sigma^2 (Phi^T Phi)^-1)), process and noise parts."""
@@ -157,21 +144,7 @@ def _rank_message(line, err, q_active=0):
             f"do not excite the model; {EXCITE}.")
 
 
-def _prepare(data, delay, n_params):
-    clean = validate_data(data, min_samples=1)
-    delay = check_delay(delay, len(clean))
-    needed = max(NA, delay) + n_params + 1
-    if len(clean) < needed:
-        raise DataError(
-            f"data has {len(clean)} samples, fewer than the {needed} the model needs "
-            f"(max(2, delay={delay}) samples of history plus {n_params} parameters plus one "
-            "for the noise variance); record a longer experiment.")
-    return clean, delay, sampling_time(clean)
-
-
-
-
-def fit_ls(data, delay=8):
+def fit_ls(data: pd.DataFrame, delay: int = paper.DELAY) -> RobotModel:
     """Least-squares estimate of the eq. (4) model, each line on its own.
 
     Parameters
@@ -202,7 +175,8 @@ def fit_ls(data, delay=8):
     return _fit(data, delay, iterations=0, noise_order=0, method="ls")
 
 
-def fit_els(data, delay=8, iterations=10, noise_order=2):
+def fit_els(data: pd.DataFrame, delay: int = paper.DELAY, iterations: int = paper.ELS_ITERATIONS,
+            noise_order: int = 2) -> RobotModel:
     """Extended least squares (the paper's estimator) of the eq. (4) model.
 
     Each line gets a moving-average noise model: the equation error is
@@ -223,7 +197,7 @@ def fit_els(data, delay=8, iterations=10, noise_order=2):
     delay : int
         Input delay ``d`` [samples] (the paper: 8).
     iterations : int
-        ELS iterations after the initial least squares, >= 0.
+        ELS iterations after the initial least squares, >= 0 (the paper: 10).
     noise_order : int
         Order ``q`` of the moving-average noise model, >= 1.
 
@@ -245,9 +219,10 @@ def fit_els(data, delay=8, iterations=10, noise_order=2):
     return _fit(data, delay, iterations, noise_order, method="els")
 
 
-def _fit(data, delay, iterations, noise_order, method):
+def _fit(data: pd.DataFrame, delay: int, iterations: int, noise_order: int,
+         method: str) -> RobotModel:
     n_params = NA + 2 + (noise_order if iterations > 0 else 0)
-    clean, delay, dt = _prepare(data, delay, n_params)
+    clean, delay, dt = prepare_fit(data, delay, n_params)
     q = noise_order if iterations > 0 else 0
     coefficients, stderr, noise = {}, {}, {}
     residuals = pd.DataFrame(np.nan, index=data.index, columns=list(OUTPUTS))
@@ -255,7 +230,7 @@ def _fit(data, delay, iterations, noise_order, method):
     info = {"n_used": None, "rows": None, "condition": {}, "sigma": {},
             "iterations": {}, "noise_dropped": {}, "noise_stderr": {}}
     for line in OUTPUTS:
-        phi, target, rows = _line_regressors(clean, line, delay)
+        phi, target, rows = line_regressors(clean, line, delay, validated=True)
         solver = _LineSolver(phi, target, line, q=q, buffer=buffer)
         buffer = solver.a
         try:
@@ -318,7 +293,7 @@ def _fit(data, delay, iterations, noise_order, method):
     return RobotModel(**result)
 
 
-def spr_margin(noise, n_grid=4096):
+def spr_margin(noise: pd.DataFrame | RobotModel, n_grid: int = 4096) -> pd.DataFrame:
     """The convergence condition of extended least squares, per line: ``min Re(1/C) - 1/2``.
 
     Extended least squares is a pseudo-linear regression. Its textbook
@@ -354,7 +329,7 @@ def spr_margin(noise, n_grid=4096):
                         index=table.columns)
 
 
-def _inverse_c_real(c, omega):
+def _inverse_c_real(c: np.ndarray, omega: np.ndarray) -> np.ndarray:
     """Re(1 / C(e^jw)) for each row ``c1..cq`` of ``c`` (one row per polynomial) on ``omega``.
 
     One matrix product for all polynomials and frequencies (scipy's ``freqz`` takes one
@@ -365,7 +340,7 @@ def _inverse_c_real(c, omega):
     return (1.0 / (1.0 + c @ powers)).real
 
 
-def spr_margin_history(history, n_grid=4096):
+def spr_margin_history(history: pd.DataFrame | RobotModel, n_grid: int = 4096) -> pd.DataFrame:
     """The ELS convergence margin of every iteration: :func:`spr_margin` of its ``c1..cq``.
 
     Parameters

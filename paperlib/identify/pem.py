@@ -22,7 +22,9 @@ Both are nonlinear least-squares problems, solved by
 Jacobian of filtered regressors (``d eps / d theta = -phi / C`` and
 ``d eps / d c_j = -q^-j eps / C`` for ARMAX, ``d yhat / d a_i = q^-i yhat / A``
 and ``d yhat / d b_j = u_j f / A`` for OE; the filters are
-:func:`scipy.signal.lfilter`), started from extended least squares. Only the
+:func:`scipy.signal.lfilter`), started from extended least squares. ARMAX is
+solved in the velocity basis of least squares
+(:func:`paperlib.identify.regressors.velocity_regressors`). Only the
 Jacobian and the root reflection that keeps ``C`` stable are written here:
 no library fits this structure (two lines are nonlinear in theta), though
 each solve is textbook (Ljung, *System Identification*, 2nd ed., ch. 7 and 10).
@@ -30,23 +32,28 @@ each solve is textbook (Ljung, *System Identification*, 2nd ed., ch. 7 and 10).
 
 import numpy as np
 import pandas as pd
+from numpy.typing import ArrayLike
 
+from .. import lazy, paper
 from ..model import COEFFICIENT_NAMES, OUTPUTS, RobotModel
-from .common import NA, check_count
-from .least_squares import _prepare, fit_els
-from .regressors import _line_regressors
+from .common import NA, check_count, lfilter, lfiltic, prepare_fit
+from .least_squares import fit_els
+from .regressors import (
+    from_velocity,
+    line_regressors,
+    to_velocity,
+    velocity_map,
+    velocity_regressors,
+)
 
-__all__ = ["NOISE_MODELS", "fit_pem", "reflect_into_unit_circle"]
+__all__ = ["NOISE_MODELS", "fit_pem", "lagged_simulation", "reflect_into_unit_circle",
+           "simulate_line"]
 
 #: Noise models accepted by :func:`fit_pem`.
 NOISE_MODELS = ("armax", "oe")
 
-# The position lines are solved in the basis (y[k-1], y[k-1] - y[k-2]) with the target
-# y[k] - y[k-1] (as least squares does): gamma = TO_GAMMA beta + OFFSET, beta = (a1, a2, b1, b2).
-_FROM_GAMMA = np.array([[1.0, 1.0, 0, 0], [0, -1.0, 0, 0], [0, 0, 1.0, 0], [0, 0, 0, 1.0]])
 
-
-def reflect_into_unit_circle(poly):
+def reflect_into_unit_circle(poly: ArrayLike) -> np.ndarray:
     """The monic polynomial with each root outside the unit circle replaced by ``1/conj(root)``.
 
     ``C(q)`` and its reflection give the same noise spectrum up to a gain,
@@ -73,18 +80,63 @@ def reflect_into_unit_circle(poly):
     return np.real(np.poly(roots))
 
 
-def _lfilter(b, a, x, **kwargs):
-    """:func:`scipy.signal.lfilter`, imported on first use (its import costs seconds)."""
-    from scipy.signal import lfilter
+def simulate_line(phi: np.ndarray, beta: ArrayLike, na: int = NA) -> np.ndarray:
+    """Noise-free simulation of one line on its regressor rows, from the measured first outputs.
 
-    return lfilter(b, a, x, **kwargs)
+    ``A(q) yhat_k = B(q) u_{k-d} f_k`` with ``A = 1 - a1 q^-1 - ... - a_na q^-na``:
+    the input columns of ``phi`` drive the recursion (so for the x and y
+    lines ``f`` holds the *measured* heading), started from the measured
+    outputs before the first row (``phi[0, :na]``).
+
+    Parameters
+    ----------
+    phi : numpy.ndarray, shape (n, p)
+        Regressors of the line (:func:`paperlib.identify.line_regressors`).
+    beta : array_like, shape (p,)
+        ``a1..a_na, b1, b2, ...`` of the model (dimensionless).
+    na : int
+        Lagged outputs.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n,)
+        The simulated output on the rows of ``phi`` (px or rad).
+    """
+    beta = np.asarray(beta, dtype=float)
+    a = np.r_[1.0, -beta[:na]]
+    drive = phi[:, na:] @ beta[na:phi.shape[1]]
+    zi = lfiltic([1.0], a, phi[0, :na])
+    yhat, _ = lfilter([1.0], a, drive, zi=zi)
+    return yhat
 
 
-def _lfiltic(b, a, y):
-    """:func:`scipy.signal.lfiltic`, imported on first use."""
-    from scipy.signal import lfiltic
+def lagged_simulation(yhat: np.ndarray, initial: ArrayLike, na: int = NA) -> np.ndarray:
+    """The lagged simulated outputs ``yhat[k-1], ..., yhat[k-na]`` on the rows of a line.
 
-    return lfiltic(b, a, y=y)
+    Before the first row the simulation has no value: the measured outputs
+    the recursion started from take its place (as in :func:`simulate_line`).
+
+    Parameters
+    ----------
+    yhat : numpy.ndarray, shape (n,)
+        The simulation on the rows (:func:`simulate_line`), px or rad.
+    initial : array_like, shape (na,)
+        The measured outputs before the first row, most recent first
+        (``phi[0, :na]``), same units.
+    na : int
+        Lags.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, na)
+        Column ``i - 1`` is ``yhat`` delayed by ``i`` samples, Fortran-ordered.
+    """
+    initial = np.asarray(initial, dtype=float)
+    lags = np.empty((len(yhat), na), order="F")
+    for i in range(1, na + 1):
+        lags[:i, i - 1] = initial[:i][::-1]
+        lags[i:, i - 1] = yhat[:-i]
+    return lags
 
 
 def _lagged(values, j):
@@ -99,39 +151,35 @@ class _ArmaxLine:
 
     def __init__(self, phi, target, q):
         self.q = q
-        self.basis = phi.copy()
-        self.basis[:, 1] = phi[:, 0] - phi[:, 1]           # velocity
-        self.target = target - phi[:, 0]                     # y[k] - y[k-1]
+        self.basis, self.target = velocity_regressors(phi, target)   # target y[k] - y[k-1]
         self.p = phi.shape[1]
 
     def start(self, beta, c):
-        a1, a2, b1, b2 = beta
-        return np.r_[a1 + a2 - 1.0, -a2, b1, b2, c]
+        return np.r_[to_velocity(beta), c]
 
     def beta(self, x):
-        g = x[:self.p].copy()
-        return _FROM_GAMMA @ g + np.r_[1.0, 0, 0, 0]
+        return from_velocity(x[:self.p], offset_first=False)
 
     def _c(self, x):
         return reflect_into_unit_circle(np.r_[1.0, x[self.p:]])
 
     def residual(self, x):
         w = self.target - self.basis @ x[:self.p]
-        return _lfilter([1.0], self._c(x), w)
+        return lfilter([1.0], self._c(x), w)
 
     def jacobian(self, x):
         c = self._c(x)
-        eps = _lfilter([1.0], c, self.target - self.basis @ x[:self.p])
+        eps = lfilter([1.0], c, self.target - self.basis @ x[:self.p])
         jac = np.empty((len(eps), self.p + self.q))
-        jac[:, :self.p] = -_lfilter([1.0], c, self.basis, axis=0)
+        jac[:, :self.p] = -lfilter([1.0], c, self.basis, axis=0)
         for j in range(1, self.q + 1):
-            jac[:, self.p + j - 1] = -_lfilter([1.0], c, _lagged(eps, j))
+            jac[:, self.p + j - 1] = -lfilter([1.0], c, _lagged(eps, j))
         return jac
 
     def covariance_map(self):
         """d(beta, c)/d(x): the linear map from the solved parameters to the reported ones."""
         t = np.eye(self.p + self.q)
-        t[:self.p, :self.p] = _FROM_GAMMA
+        t[:self.p, :self.p] = velocity_map(self.p)
         return t
 
 
@@ -141,6 +189,7 @@ class _OutputErrorLine:
     def __init__(self, phi, target, q):
         self.q = 0
         self.p = phi.shape[1]
+        self.phi = phi
         self.forcing = phi[:, NA:]                 # u_j[k-d] f[k]
         self.target = target
         self.initial = phi[0, :NA]                 # y[first-1], y[first-2]
@@ -152,11 +201,7 @@ class _OutputErrorLine:
         return np.asarray(x, dtype=float)
 
     def _simulate(self, x):
-        a = np.r_[1.0, -x[:NA]]
-        drive = self.forcing @ x[NA:self.p]
-        zi = _lfiltic([1.0], a, self.initial)
-        yhat, _ = _lfilter([1.0], a, drive, zi=zi)
-        return yhat, a
+        return simulate_line(self.phi, x), np.r_[1.0, -x[:NA]]
 
     def residual(self, x):
         return self.target - self._simulate(x)[0]
@@ -165,19 +210,18 @@ class _OutputErrorLine:
         yhat, a = self._simulate(x)
         n = len(yhat)
         jac = np.empty((n, self.p))
+        lags = lagged_simulation(yhat, self.initial)   # measured before the first row
         for i in range(1, NA + 1):
-            lagged = np.empty(n)
-            lagged[:i] = self.initial[:i][::-1]     # yhat before the first row is measured
-            lagged[i:] = yhat[:-i]
-            jac[:, i - 1] = -_lfilter([1.0], a, lagged)
-        jac[:, NA:] = -_lfilter([1.0], a, self.forcing, axis=0)
+            jac[:, i - 1] = -lfilter([1.0], a, lags[:, i - 1])
+        jac[:, NA:] = -lfilter([1.0], a, self.forcing, axis=0)
         return jac
 
     def covariance_map(self):
         return np.eye(self.p)
 
 
-def fit_pem(data, delay=8, noise="armax", noise_order=2, max_nfev=100):
+def fit_pem(data: pd.DataFrame, delay: int = paper.DELAY, noise: str = "armax",
+            noise_order: int = 2, max_nfev: int = 100) -> RobotModel:
     """Prediction-error estimate of the eq. (4) model, each line on its own.
 
     Parameters
@@ -215,22 +259,22 @@ def fit_pem(data, delay=8, noise="armax", noise_order=2, max_nfev=100):
         Bad data, a delay not smaller than the data, too few samples, an
         unknown noise model, or regressors that the inputs do not excite.
     """
-    from scipy.optimize import least_squares  # on first use, like scipy.signal
+    least_squares = lazy.scipy_optimize().least_squares
 
     if noise not in NOISE_MODELS:
         raise ValueError(f"noise must be one of {list(NOISE_MODELS)}, got {noise!r}.")
     noise_order = check_count(noise_order, "noise_order", 1)
     max_nfev = check_count(max_nfev, "max_nfev", 1)
     q = noise_order if noise == "armax" else 0
-    clean, delay, dt = _prepare(data, delay, NA + 2 + q)
-    start = fit_els(clean, delay=delay, iterations=10, noise_order=noise_order)
+    clean, delay, dt = prepare_fit(data, delay, NA + 2 + q)
+    start = fit_els(clean, delay=delay, iterations=paper.ELS_ITERATIONS, noise_order=noise_order)
     problem = _ArmaxLine if noise == "armax" else _OutputErrorLine
     coefficients, stderr, noise_coef = {}, {}, {}
     residuals = pd.DataFrame(np.nan, index=data.index, columns=list(OUTPUTS))
     info = {"noise_model": noise, "start": "els", "converged": {}, "nfev": {}, "message": {},
             "sigma": {}, "noise_roots": {}, "noise_stderr": {}}
     for line in OUTPUTS:
-        phi, target, rows = _line_regressors(clean, line, delay)
+        phi, target, rows = line_regressors(clean, line, delay, validated=True)
         prob = problem(phi, target, q)
         c0 = reflect_into_unit_circle(np.r_[1.0, start.noise[line].to_numpy()])[1:]
         x0 = prob.start(start.coefficients[line].to_numpy(), c0)

@@ -3,9 +3,10 @@
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .common import check_count
-from .validation import normalised_autocorrelation
+from .residuals import normalised_autocorrelation
 
 __all__ = ["SamplingTimeCheck", "sampling_time_check"]
 
@@ -38,8 +39,19 @@ class SamplingTimeCheck:
     r_linear: np.ndarray
     r_squared: np.ndarray
 
-    def accepts(self, T):
-        """True if a sampling time ``T`` [s] lies in ``[T_min, T_max]``."""
+    def accepts(self, T: float) -> bool:
+        """Whether a sampling time lies in the recommended range.
+
+        Parameters
+        ----------
+        T : float
+            The sampling time [s].
+
+        Returns
+        -------
+        bool
+            True if ``T_min <= T <= T_max``.
+        """
         return bool(self.T_min <= T <= self.T_max)
 
 
@@ -50,7 +62,8 @@ def _first_minimum(r):
     return int(rising[0]) + 1 if len(rising) else None
 
 
-def sampling_time_check(y, dt_fast, max_lag=None):
+def sampling_time_check(y: ArrayLike, dt_fast: float,
+                        max_lag: int | None = None) -> SamplingTimeCheck:
     """The sampling-time rule of Billings and Aguirre (1995), the paper's ref. [10].
 
     Sample the output fast (``dt_fast``), find the first minimum of the
@@ -70,6 +83,7 @@ def sampling_time_check(y, dt_fast, max_lag=None):
     Returns
     -------
     SamplingTimeCheck
+        The two lags [s], ``tau_m`` [s] and the recommended range [s].
     """
     y = np.asarray(y, dtype=float)
     if y.ndim != 1 or len(y) < 8:

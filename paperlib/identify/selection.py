@@ -20,37 +20,44 @@ every candidate can predict), so the criteria are comparable.
 two output lags and one input lag).
 """
 
+from collections.abc import Callable, Iterable
+
 import numpy as np
 import pandas as pd
+from numpy.typing import ArrayLike
 
+from .. import paper
 from ..datasets.schema import check_delay, validate_data
-from ..model import OUTPUTS, _input_factor
-from .common import check_count
+from ..model import COEFFICIENT_NAMES, OUTPUTS, RobotModel
+from .common import NA, check_count
 from .iv import fit_iv
 from .least_squares import fit_els, fit_ls
 from .pem import fit_pem
+from .regressors import input_factors, line_regressors
 
 __all__ = ["ESTIMATORS", "arx_line_predict", "delay_scan", "fit_arx_line", "information_criteria",
            "structure_scan"]
 
 #: Estimators :func:`delay_scan` can use, with the noise parameters each adds per line.
-ESTIMATORS = {"ls": (fit_ls, 0), "els": (fit_els, 2), "iv": (fit_iv, 0), "pem": (fit_pem, 2)}
+ESTIMATORS: dict[str, tuple[Callable[..., RobotModel], int]] = {
+    "ls": (fit_ls, 0), "els": (fit_els, 2), "iv": (fit_iv, 0), "pem": (fit_pem, 2)}
 
 
-def information_criteria(residual, n_params):
+def information_criteria(residual: ArrayLike, n_params: int) -> dict[str, float]:
     """AIC, BIC and FPE of one residual series (NaN rows dropped).
 
     Parameters
     ----------
     residual : array_like
-        Residuals of one line on the rows compared.
+        Residuals of one line on the rows compared (px or rad).
     n_params : int
         Estimated parameters of the line.
 
     Returns
     -------
     dict
-        ``aic``, ``bic``, ``fpe`` (units of the residual squared), ``n``, ``sigma``.
+        ``aic``, ``bic`` (dimensionless), ``fpe`` (units of the residual
+        squared), ``n`` (rows) and ``sigma`` (units of the residual).
     """
     e = np.asarray(residual, dtype=float)
     e = e[np.isfinite(e)]
@@ -65,13 +72,13 @@ def information_criteria(residual, n_params):
             "fpe": s2 * (n + n_params) / (n - n_params), "n": n, "sigma": float(np.sqrt(s2))}
 
 
-def _summed(per_line):
+def _summed(per_line: list[dict[str, float]]) -> dict[str, float]:
     """Model criteria from per-line ones: AIC, BIC summed, FPE as the sum of ln FPE."""
     return {"aic": sum(c["aic"] for c in per_line), "bic": sum(c["bic"] for c in per_line),
             "fpe": sum(np.log(c["fpe"]) for c in per_line)}
 
 
-def _kstep_rmse(model, validation, horizon):
+def _kstep_rmse(model: RobotModel, validation: pd.DataFrame, horizon: int) -> dict[str, float]:
     pred = model.predict(validation, horizon)
     out = {}
     for c in OUTPUTS:
@@ -80,7 +87,9 @@ def _kstep_rmse(model, validation, horizon):
     return out
 
 
-def delay_scan(data, delays, method="ls", validation=None, horizon=10):
+def delay_scan(data: pd.DataFrame, delays: Iterable[int], method: str = "ls",
+               validation: pd.DataFrame | None = None,
+               horizon: int = paper.PREDICTION_HORIZON) -> pd.DataFrame:
     """Fit eq. (4) for each candidate delay and compare them by AIC, BIC, FPE and validation.
 
     Parameters
@@ -95,7 +104,7 @@ def delay_scan(data, delays, method="ls", validation=None, horizon=10):
         A record the fit never saw; adds the ``horizon``-step prediction RMSE
         per line on it.
     horizon : int
-        Steps ahead of the validation prediction.
+        Steps ahead of the validation prediction [samples] (the paper: 10).
 
     Returns
     -------
@@ -116,11 +125,12 @@ def delay_scan(data, delays, method="ls", validation=None, horizon=10):
         check_delay(d, len(clean))
     horizon = check_count(horizon, "horizon", 1)
     fit, q = ESTIMATORS[method]
-    first = max(2, max(delays))               # rows every candidate has residuals for
+    first = max(NA, max(delays))              # rows every candidate has residuals for
     rows = []
     for d in delays:
         model = fit(clean, delay=d)
-        per_line = [information_criteria(model.residuals[c].to_numpy()[first:], 4 + q)
+        n_params = len(COEFFICIENT_NAMES) + q
+        per_line = [information_criteria(model.residuals[c].to_numpy()[first:], n_params)
                     for c in OUTPUTS]
         row = {"delay": d, **_summed(per_line),
                **{f"bic_{c}": crit["bic"] for c, crit in zip(OUTPUTS, per_line, strict=True)}}
@@ -134,31 +144,16 @@ def delay_scan(data, delays, method="ls", validation=None, horizon=10):
 
 
 # ------------------------------------------------------------------ general ARX lines
-def _factor(clean, line):
-    """``f_k`` of eq. (4) on every sample: ``cos(theta_{k-1})``, ``sin(theta_{k-1})`` or 1."""
-    f = np.ones(len(clean))
-    if line != "theta":
-        f[1:] = _input_factor(line, clean["theta"].to_numpy()[:-1])
-    return f
-
-
-def _arx_columns(clean, line, na, nb, delay):
-    """Regressors of ``y_k = sum a_i y_{k-i} + sum_j (b1j u1_{k-d-j} + b2j u2_{k-d-j}) f_k``."""
-    y = clean[line].to_numpy()
-    n = len(y)
-    f = _factor(clean, line)
-    first = max(na, delay + nb - 1)
-    k = np.arange(first, n)
-    cols = [y[k - i] for i in range(1, na + 1)]
+def _arx_names(na: int, nb: int) -> list[str]:
+    """Coefficient names of an ARX line: ``a1..a_na``, then ``b1, b2`` or ``b1_0, b2_0, ...``."""
     names = [f"a{i}" for i in range(1, na + 1)]
     for j in range(nb):
-        for u in ("u1", "u2"):
-            cols.append(clean[u].to_numpy()[k - delay - j] * f[k])
-            names.append(f"b{u[1]}_{j}" if nb > 1 else f"b{u[1]}")
-    return np.column_stack(cols), y[k], k, names
+        names += [f"b{i}_{j}" if nb > 1 else f"b{i}" for i in (1, 2)]
+    return names
 
 
-def fit_arx_line(data, line, na=2, nb=1, delay=8):
+def fit_arx_line(data: pd.DataFrame, line: str, na: int = NA, nb: int = 1,
+                 delay: int = paper.DELAY) -> tuple[pd.Series, np.ndarray]:
     """Least squares of one ARX line with ``na`` output lags and ``nb`` lags of each input.
 
     ``line_k = a1 line_{k-1} + ... + a_na line_{k-na} + sum_{j<nb} (b1_j u1_{k-d-j} +
@@ -170,24 +165,27 @@ def fit_arx_line(data, line, na=2, nb=1, delay=8):
     data : pandas.DataFrame
         The data schema.
     line : {"x", "y", "theta"}
+        The line.
     na, nb : int
         Output lags (>= 1) and lags of each input (>= 1).
     delay : int
-        Input delay ``d`` [samples].
+        Input delay ``d`` [samples] (the paper: 8).
 
     Returns
     -------
     coefficients : pandas.Series
         ``a1..a_na``, then ``b1, b2`` (or ``b1_0, b2_0, b1_1, ...`` when ``nb > 1``).
     residuals : numpy.ndarray, shape (N,)
-        Equation errors, NaN where the regressors are not available.
+        Equation errors (px or rad), NaN where the regressors are not available.
     """
     if line not in OUTPUTS:
         raise ValueError(f"line must be one of {list(OUTPUTS)}, got {line!r}.")
     na, nb = check_count(na, "na", 1), check_count(nb, "nb", 1)
     clean = validate_data(data)
     delay = check_delay(delay, len(clean))
-    phi, target, k, names = _arx_columns(clean, line, na, nb, delay)
+    phi, target, k = line_regressors(clean, line, delay, na=na, nb=nb, validated=True)
+    phi = np.ascontiguousarray(phi)               # row-major: the sums below run as they did
+    names = _arx_names(na, nb)
     if len(target) <= phi.shape[1] + 1:
         raise ValueError(f"{len(target)} rows cannot fit {phi.shape[1]} parameters; use more data.")
     scale = np.linalg.norm(phi, axis=0)
@@ -204,22 +202,38 @@ def fit_arx_line(data, line, na=2, nb=1, delay=8):
     return pd.Series(beta, index=names, name=line), residuals
 
 
-def arx_line_predict(coefficients, data, line, na, nb, delay, horizon):
+def arx_line_predict(coefficients: ArrayLike, data: pd.DataFrame, line: str, na: int, nb: int,
+                     delay: int, horizon: int) -> np.ndarray:
     """``horizon``-step prediction of one ARX line of :func:`fit_arx_line`, over a record.
 
     The outputs are predicted recursively from the measurements up to
     ``n - horizon``; the heading inside ``f`` (x and y lines) is the measured one.
 
+    Parameters
+    ----------
+    coefficients : array_like
+        ``a1..a_na``, then the input coefficients, as :func:`fit_arx_line` returns them.
+    data : pandas.DataFrame
+        The record (data schema).
+    line : {"x", "y", "theta"}
+        The line.
+    na, nb : int
+        Output lags and lags of each input of the fitted structure.
+    delay : int
+        Input delay ``d`` [samples].
+    horizon : int
+        Steps ahead [samples], >= 1.
+
     Returns
     -------
     numpy.ndarray, shape (N,)
-        The prediction of sample ``n`` (NaN where there is not enough history).
+        The prediction of sample ``n`` (px or rad; NaN where there is not enough history).
     """
     clean = validate_data(data)
     horizon = check_count(horizon, "horizon", 1)
     y = clean[line].to_numpy()
     n = len(y)
-    f = _factor(clean, line)
+    f = input_factors(clean, line)
     beta = np.asarray(coefficients, dtype=float)
     a, b = beta[:na], beta[na:].reshape(nb, 2)
     u = clean[["u1", "u2"]].to_numpy()
@@ -239,8 +253,10 @@ def arx_line_predict(coefficients, data, line, na, nb, delay, horizon):
     return out
 
 
-def structure_scan(data, orders=(1, 2, 3), input_lags=(1, 2), delay=8, validation=None,
-                   horizon=10):
+def structure_scan(data: pd.DataFrame, orders: Iterable[int] = (1, 2, 3),
+                   input_lags: Iterable[int] = (1, 2), delay: int = paper.DELAY,
+                   validation: pd.DataFrame | None = None,
+                   horizon: int = paper.PREDICTION_HORIZON) -> pd.DataFrame:
     """Compare ARX structures line by line: output order ``na`` and input lags ``nb``.
 
     Parameters
@@ -252,10 +268,12 @@ def structure_scan(data, orders=(1, 2, 3), input_lags=(1, 2), delay=8, validatio
     input_lags : iterable of int
         Candidate ``nb`` (1 is eq. (4); 2 adds ``u_{k-d-1}``).
     delay : int
-        Input delay ``d`` [samples].
+        Input delay ``d`` [samples] (the paper: 8).
     validation : pandas.DataFrame, optional
-        Adds the ``horizon``-step prediction RMSE on this record (``val_rmse``).
+        Adds the ``horizon``-step prediction RMSE on this record (``val_rmse``,
+        px or rad).
     horizon : int
+        Steps ahead of the validation prediction [samples] (the paper: 10).
 
     Returns
     -------

@@ -1,30 +1,26 @@
-"""Judging a fitted model: fit on a record, residual whiteness and independence."""
+"""Judging a fitted model by its predictions on a record: fit metrics, one-step and free-run
+fit, the k-step prediction error against the horizon, and the scores of several models.
 
-from dataclasses import dataclass
+The residual tests (whiteness, Ljung-Box, residual-input correlations) are in
+:mod:`paperlib.identify.residuals`.
+"""
+
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 import pandas as pd
+from numpy.typing import ArrayLike
 
-from ..datasets.schema import validate_data
+from .. import paper
+from ..datasets.schema import check_whole_numbers, validate_data
 from ..model import OUTPUTS, RobotModel
-from .common import check_count
+from .common import as_frame
 
-__all__ = ["ResidualCorrelations", "fit_metrics", "ljung_box", "normalised_autocorrelation",
-           "residual_correlations", "validate"]
-
-
-def _as_frame(values, name):
-    if isinstance(values, pd.DataFrame):
-        return values
-    arr = np.asarray(values, dtype=float)
-    if arr.ndim == 1:
-        arr = arr[:, None]
-    if arr.ndim != 2:
-        raise ValueError(f"{name} must be 1-D or 2-D, got shape {arr.shape}.")
-    return pd.DataFrame(arr)
+__all__ = ["fit_metrics", "prediction_error_vs_horizon", "validate", "validation_scores"]
 
 
-def fit_metrics(measured, predicted):
+def fit_metrics(measured: pd.DataFrame | ArrayLike,
+                predicted: pd.DataFrame | ArrayLike) -> pd.DataFrame:
     """RMSE and normalised fit [%] of a prediction, per output.
 
     ``fit = 100 (1 - ||y - yhat|| / ||y - mean(y)||)``: 100 % is perfect,
@@ -42,7 +38,7 @@ def fit_metrics(measured, predicted):
     pandas.DataFrame
         Index: the outputs; columns ``rmse`` (units of the output) and ``fit_percent``.
     """
-    measured, predicted = _as_frame(measured, "measured"), _as_frame(predicted, "predicted")
+    measured, predicted = as_frame(measured, "measured"), as_frame(predicted, "predicted")
     if isinstance(measured.columns, pd.RangeIndex) != isinstance(predicted.columns,
                                                                  pd.RangeIndex):
         raise ValueError("measured and predicted must both be arrays or both DataFrames.")
@@ -68,7 +64,7 @@ def fit_metrics(measured, predicted):
     return pd.DataFrame.from_dict(out, orient="index", columns=["rmse", "fit_percent"])
 
 
-def validate(model, data):
+def validate(model: RobotModel, data: pd.DataFrame) -> pd.DataFrame:
     """One-step-ahead and free-run fit of a model on a record.
 
     The one-step prediction is ``model.predict(data, 1)``; the free run is
@@ -78,6 +74,7 @@ def validate(model, data):
     Parameters
     ----------
     model : RobotModel
+        The fitted model.
     data : pandas.DataFrame
         The data schema ``t, u1, u2, x, y, theta``, sampled at ``model.dt``.
 
@@ -102,158 +99,84 @@ def validate(model, data):
     return pd.concat([a, b], axis=1).loc[list(OUTPUTS)]
 
 
-@dataclass(frozen=True)
-class ResidualCorrelations:
-    """Result of :func:`residual_correlations`.
+def prediction_error_vs_horizon(model: RobotModel, data: pd.DataFrame,
+                                horizons: Sequence[int] | np.ndarray) -> pd.DataFrame:
+    """Root-mean-square error of the k-step-ahead prediction against the horizon.
 
-    Attributes
-    ----------
-    auto : pandas.DataFrame
-        Index ``lag`` 0..max_lag [samples]; one column per residual.
-    cross : pandas.DataFrame
-        Index ``lag`` -max_lag..max_lag; columns ``(residual, input)``;
-        ``cross.loc[tau] = corr(e[k], u[k - tau])`` (positive lags: the
-        input leads).
-    band : float
-        The 95 % band ``1.96 / sqrt(N)`` of a white, independent residual.
-    n : int
-        Samples used.
-    """
-
-    auto: pd.DataFrame
-    cross: pd.DataFrame
-    band: float
-    n: int
-
-    def outside_band(self):
-        """Fraction of lags (lag 0 of ``auto`` excluded) outside the band, per column."""
-        auto = (self.auto.iloc[1:].abs() > self.band).mean()
-        cross = (self.cross.abs() > self.band).mean()
-        return auto, cross
-
-
-def residual_correlations(residuals, u, max_lag=20):
-    """Residual autocorrelation and residual-input cross-correlation with 95 % bands.
-
-    A good model leaves residuals that are white (autocorrelation inside
-    +-1.96/sqrt(N) at every lag but 0) and independent of the inputs
-    (cross-correlation inside the band at every lag). Rows where a
-    residual is NaN (the first rows of a fit) are dropped.
+    Each horizon ``h`` is predicted by :meth:`paperlib.model.RobotModel.predict`
+    (the recursion of section 5) and compared with the measurement. All
+    horizons are scored on the *same* samples, those for which the longest
+    horizon has its full history, so the rows of the table are comparable.
 
     Parameters
     ----------
-    residuals : pandas.DataFrame or array_like, shape (N,) or (N, c)
-        E.g. ``model.residuals`` (columns ``x, y, theta``).
-    u : pandas.DataFrame or array_like, shape (N,) or (N, m)
-        The inputs, e.g. ``data[["u1", "u2"]]``, row-aligned with ``residuals``.
-    max_lag : int
-        Largest lag [samples].
-
-    Returns
-    -------
-    ResidualCorrelations
-    """
-    e = _as_frame(residuals, "residuals")
-    v = _as_frame(u, "u")
-    if len(e) != len(v):
-        raise ValueError(f"residuals have {len(e)} rows and u {len(v)}; pass row-aligned data.")
-    max_lag = check_count(max_lag, "max_lag", 1)
-    e_val, v_val = e.to_numpy(dtype=float), v.to_numpy(dtype=float)
-    ok = np.isfinite(e_val).all(axis=1) & np.isfinite(v_val).all(axis=1)
-    e_val, v_val = e_val[ok], v_val[ok]
-    n = len(e_val)
-    if n <= max_lag + 1:
-        raise ValueError(f"{n} usable rows are not more than max_lag + 1 = {max_lag + 1}; "
-                         "use a smaller max_lag or more data.")
-    e_val = e_val - e_val.mean(axis=0)
-    v_val = v_val - v_val.mean(axis=0)
-    e_norm = np.sqrt(np.sum(e_val ** 2, axis=0))
-    v_norm = np.sqrt(np.sum(v_val ** 2, axis=0))
-    if np.any(e_norm == 0) or np.any(v_norm == 0):
-        raise ValueError("a residual or input column is constant; correlations are undefined.")
-    from scipy import signal  # on first use: importing scipy.signal costs seconds
-
-    middle = n - 1
-    auto = {}
-    for i, name in enumerate(e.columns):
-        full = signal.correlate(e_val[:, i], e_val[:, i], mode="full", method="fft")
-        auto[name] = full[middle:middle + max_lag + 1] / e_norm[i] ** 2
-    cross = {}
-    lags = np.arange(-max_lag, max_lag + 1)
-    for i, ename in enumerate(e.columns):
-        for j, uname in enumerate(v.columns):
-            # correlate(a, b)[middle + tau] = sum_k a[k + tau] b[k] = sum_k e[k] u[k - tau]
-            full = signal.correlate(e_val[:, i], v_val[:, j], mode="full", method="fft")
-            cross[(ename, uname)] = full[middle + lags] / (e_norm[i] * v_norm[j])
-    auto_df = pd.DataFrame(auto, index=pd.Index(np.arange(max_lag + 1), name="lag"))
-    cross_df = pd.DataFrame(cross, index=pd.Index(lags, name="lag"))
-    cross_df.columns = pd.MultiIndex.from_tuples(cross_df.columns, names=["residual", "input"])
-    return ResidualCorrelations(auto_df, cross_df, 1.96 / np.sqrt(n), n)
-
-
-def ljung_box(residuals, lags=20, fitted=0):
-    """The Ljung-Box portmanteau test of whiteness, per residual column.
-
-    ``Q = N (N + 2) sum_{k=1}^{h} r_k^2 / (N - k)`` with ``r_k`` the
-    normalised autocorrelation at lag ``k`` and ``h = lags``; under the
-    hypothesis of white residuals ``Q`` follows a chi-squared distribution
-    with ``h - fitted`` degrees of freedom (:data:`scipy.stats.chi2`).
-    Rows with NaN (the first rows of a fit) are dropped per column.
-
-    Parameters
-    ----------
-    residuals : pandas.DataFrame or array_like, shape (N,) or (N, c)
-        E.g. ``model.residuals`` (columns ``x, y, theta``).
-    lags : int
-        Number of lags ``h`` summed, >= 1.
-    fitted : int
-        Noise-model parameters estimated from the same residuals (``q`` of
-        an ARMA noise model), subtracted from the degrees of freedom.
+    model : paperlib.model.RobotModel
+        The fitted model.
+    data : pandas.DataFrame
+        The data schema ``t, u1, u2, x, y, theta`` (``t`` [s], positions [px],
+        heading [rad]), sampled at ``model.dt``.
+    horizons : sequence of int
+        Steps ahead, each >= 1.
 
     Returns
     -------
     pandas.DataFrame
-        Index: the residual columns; columns ``statistic``, ``dof``,
-        ``p_value`` (small: not white; 0.05 is the usual threshold) and ``n``.
-    """
-    e = _as_frame(residuals, "residuals")
-    lags = check_count(lags, "lags", 1)
-    fitted = check_count(fitted, "fitted", 0)
-    if fitted >= lags:
-        raise ValueError(f"fitted ({fitted}) must be smaller than lags ({lags}).")
-    from scipy.stats import chi2  # on first use: importing scipy.stats costs a second
+        Index ``horizon`` [samples]; columns ``x``, ``y`` [px] and
+        ``theta`` [rad]: the RMSE of each output. ``attrs["samples"]`` is the
+        number of samples scored.
 
+    Raises
+    ------
+    ValueError
+        ``horizons`` holds something other than whole numbers >= 1, or the
+        record is too short for the longest horizon (raised by ``predict``,
+        or here when no sample is left to score).
+    """
+    horizons = check_whole_numbers(horizons, "horizons", 1)
+    first = int(horizons.max()) + max(1, model.delay - 1)   # first row valid for every horizon
+    if len(data) <= first:
+        raise ValueError(f"data has {len(data)} samples but the longest horizon needs more than "
+                         f"{first}; give a longer record or shorter horizons.")
+    measured = data[list(OUTPUTS)].to_numpy()[first:]
+    rows = []
+    # each predict call is vectorised over the record; the horizons are few
+    for h in horizons:
+        predicted = model.predict(data, int(h))[list(OUTPUTS)].to_numpy()[first:]
+        rows.append(np.sqrt(np.mean((predicted - measured) ** 2, axis=0)))
+    table = pd.DataFrame(rows, columns=list(OUTPUTS), index=pd.Index(horizons, name="horizon"))
+    table.attrs["samples"] = len(measured)
+    return table
+
+
+def validation_scores(models: Mapping[str, RobotModel], data: pd.DataFrame,
+                      horizon: int = paper.PREDICTION_HORIZON) -> pd.DataFrame:
+    """One-step, k-step and free-run fit of several models on one record.
+
+    Parameters
+    ----------
+    models : mapping of str to RobotModel
+        The models to compare, by name.
+    data : pandas.DataFrame
+        A record the fits never saw (data schema).
+    horizon : int
+        Steps of the k-step prediction [samples] (the paper: 10).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Index: the model names; columns ``(score, line)`` with scores
+        ``one_step``, ``<horizon>_step`` and ``free_run`` (fit [%], see
+        :func:`paperlib.identify.fit_metrics`).
+    """
+    if not models:
+        raise ValueError("models is empty; give at least one name -> RobotModel.")
     rows = {}
-    for name in e.columns:
-        x = e[name].to_numpy(dtype=float)
-        x = x[np.isfinite(x)]
-        n = len(x)
-        if n <= lags + 1:
-            raise ValueError(f"residual {name!r} has {n} usable rows, not more than "
-                             f"lags + 1 = {lags + 1}; use fewer lags or more data.")
-        r = normalised_autocorrelation(x - x.mean(), lags)
-        k = np.arange(1, lags + 1)
-        q = float(n * (n + 2) * np.sum(r[1:] ** 2 / (n - k)))
-        dof = lags - fitted
-        rows[name] = (q, dof, float(chi2.sf(q, dof)), n)
-    table = pd.DataFrame.from_dict(rows, orient="index",
-                                   columns=["statistic", "dof", "p_value", "n"])
-    return table.astype({"dof": int, "n": int})
-
-
-def normalised_autocorrelation(x, max_lag):
-    """Biased autocorrelation of a zero-mean signal at lags 0..max_lag, 1 at lag 0 (FFT).
-
-    Raises ValueError for a constant (all-zero) signal, whose autocorrelation
-    is undefined.
-    """
-    from scipy import signal  # on first use: importing scipy.signal costs seconds
-
-    x = np.asarray(x, dtype=float)
-    full = signal.correlate(x, x, mode="full", method="fft")
-    middle = len(x) - 1
-    r = full[middle:middle + max_lag + 1]
-    if r[0] <= 0:
-        raise ValueError("the signal is constant (zero after removing the mean); its "
-                         "autocorrelation is undefined.")
-    return r / r[0]
+    for name, model in models.items():
+        v = validate(model, data)
+        k = fit_metrics(data, model.predict(data, horizon))["fit_percent"]
+        rows[name] = {("one_step", c): v.loc[c, "one_step_fit_percent"] for c in OUTPUTS}
+        rows[name].update({(f"{horizon}_step", c): k.loc[c] for c in OUTPUTS})
+        rows[name].update({("free_run", c): v.loc[c, "free_run_fit_percent"] for c in OUTPUTS})
+    table = pd.DataFrame.from_dict(rows, orient="index")
+    table.columns = pd.MultiIndex.from_tuples(table.columns, names=["score", "line"])
+    return table

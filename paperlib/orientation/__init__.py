@@ -1,7 +1,7 @@
-"""The orientation loop of sections 4-6: the PI controller with and without
-compensation, the plants it drives, tables of cases, the runners (one loop,
-a batch of cases, a fleet of robots), metrics, stability and critical gains,
-the root-locus maps of Figs. 6-7, and tuning.
+"""The orientation loop of sections 4-6: the compensation schemes, the PI controller with
+and without compensation, the plants it drives, tables of cases, the runners (one loop,
+a batch of cases, a fleet of robots), metrics, stability and critical gains, poles and
+margins, the root-locus maps of Figs. 6-7, and tuning.
 """
 
 from .cases import (
@@ -15,19 +15,17 @@ from .cases import (
     validate_cases,
 )
 from .controller import (
-    SCHEMES,
-    InputHistory,
     LoopController,
-    channel_terms,
     command_limits_u,
     default_horizon,
     make_controller,
     pi_velocity_step,
-    predictor_coefficients,
 )
-from .fleet_runner import ROBOT_SCHEMES, FleetLoops, fleet_closed_loop
+from .fleet_runner import FleetLoops, fleet_closed_loop
+from .margins import loop_margins, loop_poles, loop_polynomials, spectral_radius
 from .metrics import (
     SETTLING_BAND,
+    band_entry_time,
     command_variance,
     disturbance_metrics,
     iae,
@@ -41,30 +39,29 @@ from .plants import ModelPlant, ThetaPlant, theta_line_step
 from .rootlocus import (
     LOCUS_POINTS,
     RootLocus,
-    critical_gain,
-    critical_gain_of_polynomials,
     critical_poles,
     dead_time_locus,
     delay_free_locus,
     locus_branches,
     locus_gains,
     locus_map,
-    monic_theta_polynomials,
     monic_theta_tf,
     poles_at_gain,
-    schur_stable,
 )
-from .runners import LoopBatch, case_closed_loop, closed_loop, simulate_cases
+from .runners import LoopBatch, closed_loop, first_sample_at, sample_count, simulate_cases
+from .schemes import PATH_SCHEMES, ROBOT_SCHEMES, SCHEME_LABELS, SCHEMES
 from .stability import (
+    case_polynomials,
     characteristic_polynomial,
+    critical_gain,
+    critical_gain_of_polynomials,
     critical_gain_table,
     critical_gain_vs_delay,
     critical_kp,
     loop_critical_gain,
-    loop_margins,
-    loop_poles,
-    loop_polynomials,
-    spectral_radius,
+    monic_theta_polynomials,
+    schur_stable,
+    siso_polynomials,
 )
 from .tuning import (
     SIMC_INTEGRAL_FACTOR,
@@ -78,21 +75,22 @@ from .tuning import (
 __all__ = [
     "CASE_COLUMNS",
     "FleetLoops",
-    "InputHistory",
     "LOCUS_POINTS",
     "LoopBatch",
     "LoopController",
     "ModelPlant",
     "OPTIONAL_COLUMNS",
+    "PATH_SCHEMES",
     "ROBOT_SCHEMES",
     "RootLocus",
     "SCHEMES",
+    "SCHEME_LABELS",
     "SETTLING_BAND",
     "SIMC_INTEGRAL_FACTOR",
     "ThetaPlant",
-    "case_closed_loop",
+    "band_entry_time",
+    "case_polynomials",
     "cases_for_gains",
-    "channel_terms",
     "characteristic_polynomial",
     "closed_loop",
     "command_limits_u",
@@ -108,6 +106,7 @@ __all__ = [
     "default_horizon",
     "delay_free_locus",
     "disturbance_metrics",
+    "first_sample_at",
     "fleet_closed_loop",
     "gain_margin_gains",
     "iae",
@@ -127,12 +126,13 @@ __all__ = [
     "perturbed_model",
     "pi_velocity_step",
     "poles_at_gain",
-    "predictor_coefficients",
     "random_cases",
+    "sample_count",
     "schur_stable",
     "setpoint_crossings",
     "simc_integral_gain",
     "simulate_cases",
+    "siso_polynomials",
     "spectral_radius",
     "steady_offset",
     "step_metrics",

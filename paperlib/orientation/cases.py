@@ -30,19 +30,26 @@ Conventions of a case (columns of ``cases``):
     ``"none"``, ``"predictor"`` or ``"smith"``.
 
 Optional columns: ``disturbance`` [u units, input side, see
-:class:`paperlib.orientation.runners.ModelPlant`] from ``disturbance_time`` [s] on, and
+:class:`paperlib.orientation.plants.ModelPlant`] from ``disturbance_time`` [s] on, and
 ``output_step`` [rad] at ``output_step_time`` [s] (both times default to half
 the duration). The input weights ``(w1, w2)`` are the plant model's, so the
 plant's channel gain is ``theta_gain()`` (2 for eq. 5) and the command limits
 of the anti-windup are those of :func:`paperlib.orientation.controller.command_limits_u`.
 """
 
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from typing import Any
+
 import numpy as np
 import pandas as pd
 
 from .. import paper
-from ..model import PAPER_MODEL
-from .controller import SCHEMES, LoopController, command_limits_u, default_horizon
+from ..model import PAPER_MODEL, RobotModel
+from ..robot import DEFAULT_PARAMS
+from .controller import LoopController, command_limits_u, default_horizon
+from .schemes import SCHEMES
 
 __all__ = ["CASE_COLUMNS", "OPTIONAL_COLUMNS", "cases_for_gains", "controller_for_cases",
            "make_cases", "perturbed_model", "random_cases", "validate_cases"]
@@ -57,7 +64,8 @@ OPTIONAL_COLUMNS = {"disturbance": 0.0, "disturbance_time": np.nan,
                     "output_step": 0.0, "output_step_time": np.nan}
 
 
-def perturbed_model(model, gain_error=0.0, pole_error=0.0, delay=None):
+def perturbed_model(model: RobotModel, gain_error: float = 0.0, pole_error: float = 0.0,
+                    delay: int | None = None) -> RobotModel:
     """The controller's model of a case: ``model`` with the errors of
     :mod:`~paperlib.studies.whatif`.
 
@@ -87,7 +95,7 @@ def perturbed_model(model, gain_error=0.0, pole_error=0.0, delay=None):
 
 
 
-def make_cases(model=PAPER_MODEL, **columns):
+def make_cases(model: RobotModel = PAPER_MODEL, **columns: Any) -> pd.DataFrame:
     """A ``cases`` table: the given columns broadcast, every other column at its default.
 
     The one place that knows the defaults of a case: the plant's and the
@@ -136,8 +144,9 @@ def _column(value, n):
                       else None)
 
 
-def cases_for_gains(gains, seeds=(0,), noise_std=0.0, true_delay=None, model=PAPER_MODEL,
-                    **extra):
+def cases_for_gains(gains: pd.DataFrame, seeds: Iterable[int] = (0,), noise_std: float = 0.0,
+                    true_delay: int | None = None, model: RobotModel = PAPER_MODEL,
+                    **extra: Any) -> pd.DataFrame:
     """Cases for tuned loops (:func:`paperlib.orientation.simulate_cases`): every loop x every seed.
 
     Parameters
@@ -183,9 +192,12 @@ def cases_for_gains(gains, seeds=(0,), noise_std=0.0, true_delay=None, model=PAP
                       **extra)
 
 
-def random_cases(n, seed=0, model=PAPER_MODEL, schemes=SCHEMES, delay_spread=2,
-                 kp_range=(0.005, 0.2), ki_range=(0.0, 0.004), gain_error=0.2,
-                 pole_error=0.1, noise_std=0.02):
+def random_cases(n: int, seed: int = 0, model: RobotModel = PAPER_MODEL,
+                 schemes: Sequence[str] = SCHEMES, delay_spread: int = 2,
+                 kp_range: tuple[float, float] = (0.005, 0.2),
+                 ki_range: tuple[float, float] = (0.0, 0.004), gain_error: float = 0.2,
+                 pole_error: float = 0.1,
+                 noise_std: float = DEFAULT_PARAMS.heading_noise_rad) -> pd.DataFrame:
     """Random cases for sweeps, benchmarks and tests.
 
     Parameters
@@ -231,7 +243,7 @@ def random_cases(n, seed=0, model=PAPER_MODEL, schemes=SCHEMES, delay_spread=2,
     })
 
 
-def validate_cases(cases, duration=paper.STEP_DURATION_S):
+def validate_cases(cases: pd.DataFrame, duration: float = paper.STEP_DURATION_S) -> pd.DataFrame:
     """Check a ``cases`` table and return a clean copy with the optional columns filled.
 
     Raises
@@ -294,7 +306,8 @@ def validate_cases(cases, duration=paper.STEP_DURATION_S):
     return clean
 
 
-def controller_for_cases(model, clean):
+def controller_for_cases(model: RobotModel, clean: pd.DataFrame
+                         ) -> tuple[LoopController, tuple, tuple[float, float]]:
     """The controller of every case and the plant's terms (nominal weights).
 
     Parameters

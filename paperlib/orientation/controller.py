@@ -33,8 +33,8 @@ What the controller is fed (``theta_fed``), by ``scheme``:
     holds the last input ``u_{k-1}`` in place of the unknown ``u_k``; 0 is no
     prediction. Because the recursion is linear, it is computed in closed
     form, ``alpha theta_k + beta theta_{k-1} + sum_i c_i u_{k-i}``, with the
-    coefficients of :func:`predictor_coefficients` (identical to the
-    recursion, and vectorised over cases). *Note on Fig. 8:* the paper feeds
+    coefficients of :func:`paperlib.prediction.predictor_coefficients` (identical to
+    the recursion, and vectorised over cases). *Note on Fig. 8:* the paper feeds
     ``theta(k+d)`` with its ``d = 8`` on a ``z^-7`` channel, that is ``D = d + 1``
     here: its ``x(k+d)`` is our full horizon ``D - 1``.
 ``"smith"``
@@ -57,24 +57,32 @@ rest: ``u_{-1} = 0``, ``e_{-1} = 0``, ``theta_{-1} = theta_0``.
 One implementation of the law, :class:`LoopController`, works on arrays of
 cases; :func:`paperlib.orientation.runners.closed_loop` runs it with ``N = 1`` against a
 plant object and :func:`paperlib.orientation.runners.simulate_cases` with ``N`` cases at
-once. The plants and the runners live in :mod:`paperlib.orientation.runners`, so this
-module depends on the model alone.
+once. The plants live in :mod:`paperlib.orientation.plants` and the runners in
+:mod:`paperlib.orientation.runners`, so this module depends on the model and on
+:mod:`paperlib.prediction` alone.
 """
 
+from __future__ import annotations
+
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import paper
+from ..prediction import InputHistory, channel_terms, predictor_coefficients
+from .schemes import SCHEMES
 
-__all__ = ["SCHEMES", "InputHistory", "LoopController", "channel_terms", "command_limits_u",
-           "default_horizon", "make_controller", "pi_velocity_step", "predictor_coefficients"]
+if TYPE_CHECKING:
+    from ..model import RobotModel
 
-#: Controller schemes accepted by :class:`LoopController`.
-SCHEMES = ("none", "predictor", "smith")
+__all__ = ["LoopController", "command_limits_u", "default_horizon", "make_controller",
+           "pi_velocity_step"]
 
 
-def command_limits_u(weights, command_min=paper.COMMAND_MIN, command_max=paper.COMMAND_MAX):
+def command_limits_u(weights: tuple[float, float], command_min: float = paper.COMMAND_MIN,
+                     command_max: float = paper.COMMAND_MAX) -> tuple[float, float]:
     """The range of ``u`` that keeps both ``u1 = w1 u`` and ``u2 = w2 u`` within the limits.
 
     Parameters
@@ -101,7 +109,8 @@ def command_limits_u(weights, command_min=paper.COMMAND_MIN, command_max=paper.C
     return float(lo), float(hi)
 
 
-def default_horizon(scheme, delay, horizon=None):
+def default_horizon(scheme: str | ArrayLike, delay: ArrayLike, horizon: ArrayLike | None = None
+                    ) -> np.ndarray:
     """The horizon rule, per case: ``Dm - 1`` for a compensated loop, 0 for the PI alone.
 
     Parameters
@@ -139,7 +148,9 @@ def _per_case(values, n):
     return np.broadcast_to(np.asarray(values, dtype=float), (n,))
 
 
-def pi_velocity_step(e, e_prev, u_prev, kp, ki, u_min=-np.inf, u_max=np.inf):
+def pi_velocity_step(e: ArrayLike, e_prev: ArrayLike, u_prev: ArrayLike, kp: ArrayLike,
+                     ki: ArrayLike, u_min: ArrayLike = -np.inf,
+                     u_max: ArrayLike = np.inf) -> np.ndarray:
     """One sample of the velocity-form PI with saturation (arrays of cases).
 
     ``u_k = clip(u_{k-1} + Kp (e_k - e_{k-1}) + Ki e_k, u_min, u_max)``.
@@ -163,103 +174,6 @@ def pi_velocity_step(e, e_prev, u_prev, kp, ki, u_min=-np.inf, u_max=np.inf):
         ``u_k``.
     """
     return np.minimum(np.maximum(u_prev + kp * (e - e_prev) + ki * e, u_min), u_max)
-
-
-class InputHistory:
-    """Ring buffer of the last ``capacity`` input vectors (one column per case).
-
-    Stored twice (rows ``p`` and ``p + capacity``) so the latest ``L`` inputs
-    are always one contiguous block (:meth:`window`), without copying.
-    Before the first :meth:`push` every stored input is 0 (at rest).
-
-    Parameters
-    ----------
-    capacity : int
-        Largest lag that will be asked for.
-    width : int
-        Number of cases (columns).
-    """
-
-    def __init__(self, capacity, width):
-        self.capacity = max(int(capacity), 1)
-        self._buffer = np.zeros((2 * self.capacity, int(width)))
-        self._flat = self._buffer.reshape(-1)
-        self._width = int(width)
-        self._position = 0
-        self._columns = np.arange(int(width))
-
-    def push(self, values):
-        """Store the newest input of every case."""
-        p = self._position
-        self._buffer[p] = values
-        self._buffer[p + self.capacity] = values
-        self._position = (p + 1) % self.capacity
-
-    def lag(self, i):
-        """Input ``i`` pushes ago (``i = 1`` is the newest), every case; ``i`` int or per case."""
-        rows = self._position - np.asarray(i) + self.capacity
-        if np.ndim(rows) == 0:
-            return self._buffer[int(rows)]
-        # flat indices: one take is cheaper than 2-D fancy indexing
-        return self._flat.take(rows * self._width + self._columns)
-
-    def window(self, length):
-        """The last ``length`` inputs, oldest first: shape ``(length, width)`` (a view)."""
-        start = self._position - length + self.capacity
-        return self._buffer[start:start + length]
-
-
-def predictor_coefficients(a1, a2, gain, delay, horizon):
-    """Closed form of the recursive predictor of section 5 (theta line), per case.
-
-    The ``horizon``-step prediction from ``theta_k, theta_{k-1}`` and the past
-    inputs equals ``alpha theta_k + beta theta_{k-1} + sum_i c[:, i-1] u_{k-i}``.
-    The coefficients are obtained by running the recursion on the
-    coefficient vectors themselves (a loop over the steps, arrays over cases);
-    a step that would need ``u_k`` or later uses ``u_{k-1}`` (last input held).
-
-    Parameters
-    ----------
-    a1, a2 : array_like
-        Theta-line autoregressive coefficients of the predictor's model.
-    gain : array_like
-        Channel gain ``g`` of the model [rad per u].
-    delay : array_like of int
-        The model's delay ``Dm`` [samples], >= 1.
-    horizon : array_like of int
-        Steps of prediction, ``0 .. Dm``.
-
-    Returns
-    -------
-    alpha, beta : numpy.ndarray
-        Shape ``(N,)``.
-    c : numpy.ndarray
-        Shape ``(N, L)`` with ``L = max(1, max(delay))``; ``c[:, i-1]`` multiplies ``u_{k-i}``.
-    """
-    a1, a2, gain, delay, horizon = np.broadcast_arrays(
-        *(np.atleast_1d(np.asarray(v, dtype=float)) for v in (a1, a2, gain, delay, horizon)))
-    delay = delay.astype(int)
-    horizon = horizon.astype(int)
-    if (delay < 1).any() or (horizon < 0).any() or (horizon > delay).any():
-        raise ValueError("predictor horizon must lie in 0..delay and the delay be >= 1; "
-                         f"got delays {np.unique(delay)} and horizons {np.unique(horizon)}.")
-    n = a1.size
-    length = max(1, int(delay.max()))
-    # coefficient vector layout: [theta_k, theta_{k-1}, u_{k-1}, ..., u_{k-L}]
-    prev2 = np.zeros((n, 2 + length))
-    prev1 = np.zeros((n, 2 + length))
-    prev1[:, 0] = 1.0                     # "theta_{k+0}" = theta_k
-    prev2[:, 1] = 1.0                     # "theta_{k-1}"
-    final = prev1.copy()
-    rows = np.arange(n)
-    for j in range(1, int(horizon.max()) + 1):
-        new = a1[:, None] * prev1 + a2[:, None] * prev2
-        lag = np.maximum(delay - j, 1)    # u_{k+j-Dm}, held at u_{k-1} when not yet known
-        new[rows, 1 + lag] += gain
-        prev2, prev1 = prev1, new
-        done = horizon == j
-        final[done] = new[done]
-    return final[:, 0], final[:, 1], final[:, 2:]
 
 
 def _as_cases(n, **values):
@@ -297,8 +211,10 @@ class LoopController:
         Number of cases; default the broadcast size of the arguments.
     """
 
-    def __init__(self, kp, ki, scheme="none", horizon=None, *, a1, a2, gain, delay,
-                 u_min=-np.inf, u_max=np.inf, n_cases=None):
+    def __init__(self, kp: ArrayLike, ki: ArrayLike, scheme: str | ArrayLike = "none",
+                 horizon: ArrayLike | None = None, *, a1: ArrayLike, a2: ArrayLike,
+                 gain: ArrayLike, delay: ArrayLike, u_min: ArrayLike = -np.inf,
+                 u_max: ArrayLike = np.inf, n_cases: int | None = None) -> None:
         scheme_arr = np.atleast_1d(np.asarray(scheme, dtype=object))
         sizes = [np.size(v) for v in (kp, ki, a1, a2, gain, delay, u_min, u_max)]
         sizes += [scheme_arr.size] + ([np.size(horizon)] if horizon is not None else [])
@@ -354,7 +270,7 @@ class LoopController:
         self._capacity = max(1, int(delay.max()))
         self.reset()
 
-    def reset(self):
+    def reset(self) -> None:
         """Back to rest: no past inputs, zero errors, Smith model at rest."""
         n = self.n_cases
         self.k = 0
@@ -365,7 +281,7 @@ class LoopController:
         self._m = np.zeros((2, n))       # m_{k-1}, m_{k-2}
         self._md = np.zeros((2, n))
 
-    def feedback(self, measurement):
+    def feedback(self, measurement: ArrayLike) -> np.ndarray:
         """The signal the PI acts on at this sample (call once per sample, before the PI)."""
         theta = _per_case(measurement, self.n_cases)
         theta_prev = theta if self._theta_prev is None else self._theta_prev
@@ -388,7 +304,8 @@ class LoopController:
         self._theta_prev = theta.copy()
         return fed
 
-    def update(self, setpoint, measurement):
+    def update(self, setpoint: ArrayLike, measurement: ArrayLike
+               ) -> tuple[np.ndarray, np.ndarray]:
         """One sample: read ``theta_k``, return ``(u_k, theta_fed_k)`` for every case.
 
         Parameters
@@ -413,18 +330,11 @@ class LoopController:
         return u, fed
 
 
-def channel_terms(model, weights=None):
-    """Theta-line terms of a model in ``u`` units: ``(a1, a2, gain, delay)``.
-
-    ``gain = b1T w1 + b2T w2`` with ``weights`` (default the model's own).
-    """
-    w1, w2 = model.theta_input_weights() if weights is None else weights
-    a1, a2, b1, b2 = model.coefficients["theta"]
-    return float(a1), float(a2), float(b1 * w1 + b2 * w2), int(model.delay)
-
-
-def make_controller(model, kp, ki, scheme="none", *, horizon=None, weights=None,
-                    command_limits=(paper.COMMAND_MIN, paper.COMMAND_MAX)):
+def make_controller(model: RobotModel, kp: ArrayLike, ki: ArrayLike, scheme: str = "none", *,
+                    horizon: int | None = None, weights: tuple[float, float] | None = None,
+                    command_limits: tuple[float, float] | None = (paper.COMMAND_MIN,
+                                                                  paper.COMMAND_MAX)
+                    ) -> LoopController:
     """A one-case :class:`LoopController` from the controller's model.
 
     Parameters

@@ -5,7 +5,7 @@ VirtualRobot for ``N`` (loop, seed) trials at once: one robot of one
 :class:`~paperlib.robot.fleet.RobotFleet` per trial, one
 :class:`~paperlib.orientation.controller.LoopController` over every trial (its own
 ``Kp``, ``Ki``, scheme and horizon each) and, for the trials of the
-``"observer"`` scheme, one :class:`~paperlib.prediction.observer.ThetaObserverBatch`.
+``"observer"`` scheme, one :class:`~paperlib.prediction.ThetaObserver`.
 The fleet reproduces the single robot bit for bit (``tests/test_fleet.py``)
 and the controller and observer are elementwise over the trials, so trial
 ``i`` is ``closed_loop(VirtualRobot(params, seed=seeds[i]), ...)`` with
@@ -17,23 +17,23 @@ Python; stepping it for one trial at a time costs about as much per sample
 as stepping a fleet of a few hundred with numpy.
 """
 
+from __future__ import annotations
+
 from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
+from numpy.typing import ArrayLike
 
 from .. import paper
 from ..model import PAPER_MODEL, RobotModel
-from ..prediction.observer import ThetaObserverBatch
-from ..robot import RobotFleet
-from .controller import SCHEMES, LoopController, channel_terms, command_limits_u
-from .runners import _sample_at, _steps
+from ..prediction import ThetaObserver, channel_terms
+from ..robot import RobotFleet, RobotParams
+from .controller import LoopController, command_limits_u
+from .runners import first_sample_at, sample_count
+from .schemes import ROBOT_SCHEMES
 
-__all__ = ["ROBOT_SCHEMES", "FleetLoops", "fleet_closed_loop"]
-
-#: Schemes of the robot trials: the controller's and ``"observer"``, the predictor
-#: started from a :class:`paperlib.prediction.observer.ThetaObserverBatch` state.
-ROBOT_SCHEMES = (*SCHEMES, "observer")
+__all__ = ["FleetLoops", "fleet_closed_loop"]
 
 #: Columns of one trial's table, as :func:`paperlib.orientation.runners.closed_loop` returns them.
 _COLUMNS = ("t", "setpoint", "theta", "theta_fed", "u", "u1", "u2", "disturbance", "x", "y",
@@ -77,7 +77,7 @@ class FleetLoops:
     def __len__(self):
         return len(self.cases)
 
-    def frame(self, i):
+    def frame(self, i: int) -> pd.DataFrame:
         """Trial ``i`` as the DataFrame :func:`paperlib.orientation.runners.closed_loop` returns.
 
         Parameters
@@ -106,7 +106,7 @@ class FleetLoops:
                         horizon=int(case["horizon"]), delay=int(case["delay"]))
         return df
 
-    def to_pandas(self):
+    def to_pandas(self) -> pd.DataFrame:
         """Every trial in one long table: ``case`` and the columns of :meth:`frame`."""
         n, n_cases = self.u.shape
         w1, w2 = self.weights
@@ -119,11 +119,16 @@ class FleetLoops:
         return pd.DataFrame(table)
 
 
-def fleet_closed_loop(kp, ki, scheme="none", *, horizon=None, seeds=0, params=None,
-                      model=PAPER_MODEL, setpoint=paper.STEP_SETPOINT_RAD,
-                      duration=paper.STEP_DURATION_S, disturbance=0.0, disturbance_time=None,
-                      command_limits=(paper.COMMAND_MIN, paper.COMMAND_MAX),
-                      measurement_std=None, process_std=0.002):
+def fleet_closed_loop(kp: ArrayLike, ki: ArrayLike, scheme: str | ArrayLike = "none", *,
+                      horizon: ArrayLike | None = None, seeds: ArrayLike = 0,
+                      params: RobotParams | None = None, model: RobotModel = PAPER_MODEL,
+                      setpoint: float = paper.STEP_SETPOINT_RAD,
+                      duration: float = paper.STEP_DURATION_S, disturbance: ArrayLike = 0.0,
+                      disturbance_time: ArrayLike | None = None,
+                      command_limits: tuple[float, float] | None = (paper.COMMAND_MIN,
+                                                                     paper.COMMAND_MAX),
+                      measurement_std: float | None = None,
+                      process_std: float = 0.002) -> FleetLoops:
     """Orientation loops on the VirtualRobot, ``N`` trials at once on a :class:`RobotFleet`.
 
     Every argument given per trial broadcasts to one size ``N``; trial ``i``
@@ -195,8 +200,8 @@ def fleet_closed_loop(kp, ki, scheme="none", *, horizon=None, seeds=0, params=No
         raise ValueError(f"seeds must be whole numbers, got {seeds!r}.")
     fleet = RobotFleet(n_trials, params, seeds=seeds.astype(int).tolist())
     dt = float(fleet.dt)
-    n = _steps(duration, dt)
-    k_dist = np.array([_sample_at(float(s), duration, dt) for s in start])
+    n = sample_count(duration, dt)
+    k_dist = np.array([first_sample_at(float(s), duration, dt) for s in start])
     scheme = scheme.astype(str)
     is_obs = scheme == "observer"
     delay = model.delay
@@ -221,7 +226,7 @@ def fleet_closed_loop(kp, ki, scheme="none", *, horizon=None, seeds=0, params=No
     observer = None
     if obs.size:
         std = fleet.params.heading_noise_rad if measurement_std is None else measurement_std
-        observer = ThetaObserverBatch(model, obs.size, std, process_std)
+        observer = ThetaObserver(model, obs.size, std, process_std)
     pose = np.empty((n, n_trials, 3))
     fed_rec, u_rec, true_rec = (np.empty((n, n_trials)) for _ in range(3))
     torque_rec = np.where(np.arange(n)[:, None] >= k_dist[None, :], disturbance, 0.0)

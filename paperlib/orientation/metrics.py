@@ -6,13 +6,22 @@ thresholds as arguments (``band`` for settling, ``start`` for the window of a
 steady offset), in the manner of ``control.step_info(..., SettlingTimeThreshold=...)``.
 """
 
+from __future__ import annotations
+
+from collections.abc import Sequence
+
 import numpy as np
 import pandas as pd
+from numpy.typing import ArrayLike
 
-__all__ = ["SETTLING_BAND", "command_variance", "disturbance_metrics", "iae", "median_spread",
-           "setpoint_crossings", "steady_offset", "step_metrics", "step_metrics_batch"]
+__all__ = ["SETTLING_BAND", "band_entry_time", "command_variance", "disturbance_metrics", "iae",
+           "median_spread", "setpoint_crossings", "steady_offset", "step_metrics",
+           "step_metrics_batch"]
 
 #: Default settling band of the metrics (fraction of the step); every function takes ``band``.
+#: One convention for set-point steps and disturbances: the band is ``band |r - y[0]|`` about
+#: the set-point ``r`` and the time it is entered for good is interpolated between samples
+#: (:func:`band_entry_time`).
 SETTLING_BAND = 0.05
 
 
@@ -34,7 +43,49 @@ def _crossing_time(t, y, level):
     return np.where(reached, time, np.nan)
 
 
-def step_metrics_batch(t, y, setpoint, end=None, *, band=SETTLING_BAND):
+def band_entry_time(t: np.ndarray, err: np.ndarray, band: float,
+                    outside: np.ndarray | None = None) -> np.ndarray:
+    """When each response enters the band for good, linearly interpolated between samples.
+
+    The last sample outside the band and the next one bracket the crossing of
+    ``err = band``; the time is interpolated between them, as ``control.step_info``
+    does for a settling time.
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        Sample times [s], ``(n,)``.
+    err : numpy.ndarray
+        Distance from the set-point as a fraction of the step, ``|y - r| / |r - y[0]|``,
+        shape ``(n, N)``.
+    band : float
+        Half-width of the band, a fraction of the step (0.05: 5 %).
+    outside : numpy.ndarray of bool, optional
+        ``(n, N)``: the samples that count as outside (default ``err > band``; a caller
+        leaves out samples before a disturbance or after the end used).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(N,)`` [s]: ``t[0]`` for a response never outside; the caller decides what a
+        response still outside at its last sample means (``inf``).
+    """
+    if outside is None:
+        outside = err > band
+    n = err.shape[0]
+    cols = np.arange(err.shape[1])
+    last = n - 1 - np.argmax(outside[::-1], axis=0)          # last sample outside the band
+    ever = outside[last, cols]
+    nxt = np.minimum(last + 1, n - 1)
+    e0, e1 = err[last, cols], err[nxt, cols]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        frac = np.clip((e0 - band) / (e0 - e1), 0.0, 1.0)
+    return np.where(ever, t[last] + frac * (t[nxt] - t[last]), t[0])
+
+
+def step_metrics_batch(t: ArrayLike, y: ArrayLike, setpoint: ArrayLike,
+                       end: ArrayLike | None = None, *,
+                       band: float = SETTLING_BAND) -> pd.DataFrame:
     """Step-response metrics of many responses at once.
 
     Parameters
@@ -108,12 +159,7 @@ def _step_metrics_block(t, y, setpoint, end, dt, band):
         outside = err > band
         if truncated.any():
             outside[rows] = False
-        last = n - 1 - np.argmax(outside[::-1], axis=0)          # last sample outside the band
-        ever = outside[last, cols]
-        nxt = np.minimum(last + 1, n - 1)
-        e0, e1 = err[last, cols], err[nxt, cols]
-        frac = np.clip((e0 - band) / (e0 - e1), 0.0, 1.0)
-        settling = np.where(ever, t[last] + frac * (t[nxt] - t[last]), t[0])
+        settling = band_entry_time(t, err, band, outside)
         settling = np.where(outside[last_used, cols], np.inf, settling)
         overshoot = np.maximum(yn.max(axis=0) - 1.0, 0.0) * 100.0
         if truncated.any():
@@ -129,7 +175,8 @@ def _step_metrics_block(t, y, setpoint, end, dt, band):
     })
 
 
-def step_metrics(t, y=None, setpoint=None, *, band=SETTLING_BAND):
+def step_metrics(t: ArrayLike | pd.DataFrame, y: ArrayLike | str | None = None,
+                 setpoint: float | None = None, *, band: float = SETTLING_BAND) -> pd.Series:
     """Step-response metrics of one response (see :func:`step_metrics_batch`).
 
     Parameters
@@ -164,7 +211,8 @@ def step_metrics(t, y=None, setpoint=None, *, band=SETTLING_BAND):
     return step_metrics_batch(t, y[:, None], float(setpoint), band=band).iloc[0]
 
 
-def disturbance_metrics(t, y, setpoint, start, *, band=SETTLING_BAND):
+def disturbance_metrics(t: ArrayLike, y: ArrayLike, setpoint: ArrayLike, start: ArrayLike, *,
+                        band: float = SETTLING_BAND) -> pd.DataFrame:
     """How a loop rejects a disturbance that starts at ``start`` [s].
 
     Parameters
@@ -178,14 +226,16 @@ def disturbance_metrics(t, y, setpoint, start, *, band=SETTLING_BAND):
     start : float or array_like
         Time the disturbance begins [s], scalar or one per case.
     band : float
-        Recovery band, a fraction of ``|r|`` (0.05: 5 %).
+        Recovery band, a fraction of the set-point step ``|r - y[0]|`` (0.05: 5 %), the
+        settling band of :func:`step_metrics_batch`.
 
     Returns
     -------
     pandas.DataFrame
         One row per case: ``peak_deviation`` [rad] (largest ``|y - r|`` from
         ``start`` on), ``recovery_time`` [s] (from ``start`` until ``y`` stays
-        within ``band`` of ``|r|``; ``inf`` if outside at the end, 0 if never
+        within the band, the crossing interpolated between samples as for a settling
+        time, :func:`band_entry_time`; ``inf`` if outside at the end, 0 if never
         outside) and ``iae`` [rad s] from ``start`` on.
     """
     t = np.asarray(t, dtype=float)
@@ -202,11 +252,12 @@ def disturbance_metrics(t, y, setpoint, start, *, band=SETTLING_BAND):
                          "samples after it); start the disturbance earlier.")
     after = t[:, None] >= start[None, :] - 1e-12
     dev = np.where(after, np.abs(y - setpoint), 0.0)
-    band = _check_band(band) * np.maximum(np.abs(setpoint), 1e-12)
-    outside = after & (dev > band)
-    n = t.size
-    last = n - 1 - np.argmax(outside[::-1], axis=0)
-    recovery = np.where(outside.any(axis=0), t[np.minimum(last + 1, n - 1)] - start, 0.0)
+    band = _check_band(band)
+    with np.errstate(invalid="ignore", over="ignore"):
+        err = dev / np.maximum(np.abs(setpoint - y[0]), 1e-12)       # fraction of the step
+        outside = after & (err > band)
+        recovery = np.where(outside.any(axis=0),
+                            band_entry_time(t, err, band, outside) - start, 0.0)
     recovery = np.where(outside[-1], np.inf, recovery)
     dt = float(np.median(np.diff(t)))
     return pd.DataFrame({"peak_deviation": dev.max(axis=0), "recovery_time": recovery,
@@ -240,7 +291,8 @@ def _window(t, start, end):
     return rows
 
 
-def iae(t, y, setpoint, start=None, end=None):
+def iae(t: ArrayLike, y: ArrayLike, setpoint: ArrayLike, start: float | None = None,
+        end: float | None = None) -> np.ndarray:
     """Integral of the absolute error, ``sum |r - y| dt`` [rad s], per column.
 
     Parameters
@@ -265,7 +317,8 @@ def iae(t, y, setpoint, start=None, end=None):
     return np.abs(np.asarray(setpoint, dtype=float) - y[rows]).sum(axis=0) * dt
 
 
-def steady_offset(t, y, setpoint, start, end=None):
+def steady_offset(t: ArrayLike, y: ArrayLike, setpoint: ArrayLike, start: float,
+                  end: float | None = None) -> np.ndarray:
     """Mean error ``r - y`` over a late window ``start <= t < end`` [rad], per column.
 
     A loop that settles returns to its set-point; quantised commands or a
@@ -291,7 +344,8 @@ def steady_offset(t, y, setpoint, start, end=None):
     return (np.asarray(setpoint, dtype=float) - y[rows]).mean(axis=0)
 
 
-def command_variance(t, u, start=None, end=None):
+def command_variance(t: ArrayLike, u: ArrayLike, start: float | None = None,
+                     end: float | None = None) -> np.ndarray:
     """Variance of the command over a window [u^2], per column.
 
     With the camera noise in the loop, what the noise does to the actuators:
@@ -316,7 +370,9 @@ def command_variance(t, u, start=None, end=None):
     return u[rows].var(axis=0)
 
 
-def setpoint_crossings(t, y, setpoint, *, band=SETTLING_BAND, start=None, end=None):
+def setpoint_crossings(t: ArrayLike, y: ArrayLike, setpoint: ArrayLike, *,
+                       band: float = SETTLING_BAND, start: float | None = None,
+                       end: float | None = None) -> np.ndarray:
     """How often each response swings across its set-point: a count of oscillations.
 
     A crossing is counted each time the error ``y - r`` goes from above
@@ -359,7 +415,8 @@ def setpoint_crossings(t, y, setpoint, *, band=SETTLING_BAND, start=None, end=No
     return flips.sum(axis=0)
 
 
-def median_spread(table, columns, by, *, spread="iqr"):
+def median_spread(table: pd.DataFrame, columns: Sequence[str], by: str | list[str], *,
+                  spread: str = "iqr") -> pd.DataFrame:
     """Median of each metric over the runs of each group, with its spread.
 
     Parameters

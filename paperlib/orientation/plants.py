@@ -11,18 +11,25 @@ batch runner :func:`paperlib.orientation.runners.simulate_cases` steps a :class:
 of ``N`` cases, so a case through either runner is the same arithmetic.
 """
 
+from __future__ import annotations
+
+from collections.abc import Mapping
+
 import numpy as np
 import pandas as pd
+from numpy.typing import ArrayLike
 
 from ..model import RobotModel
+from ..prediction import InputHistory
 from ..robot import quantise_command
 from ..signals import noise_keys, noise_pair
-from .controller import InputHistory
 
 __all__ = ["ModelPlant", "ThetaPlant", "theta_line_step"]
 
 
-def theta_line_step(a1, a2, b1, b2, theta1, theta2, u1, u2):
+def theta_line_step(a1: ArrayLike, a2: ArrayLike, b1: ArrayLike, b2: ArrayLike,
+                    theta1: ArrayLike, theta2: ArrayLike, u1: ArrayLike,
+                    u2: ArrayLike) -> np.ndarray:
     """The theta line of eq. (4): ``a1 theta_{k} + a2 theta_{k-1} + b1 u1 + b2 u2``.
 
     ``u1, u2`` are the commands that act now (sent ``D`` samples earlier)
@@ -53,8 +60,9 @@ class ThetaPlant:
         transmitter does (default off: a linear loop).
     """
 
-    def __init__(self, a1, a2, b1, b2, delay, *, weights, noise_std=0.0, seeds=0,
-                 quantise=False):
+    def __init__(self, a1: ArrayLike, a2: ArrayLike, b1: ArrayLike, b2: ArrayLike,
+                 delay: ArrayLike, *, weights: tuple[float, float], noise_std: ArrayLike = 0.0,
+                 seeds: ArrayLike = 0, quantise: bool = False) -> None:
         self.a1, self.a2, self.b1, self.b2 = a1, a2, b1, b2
         self.delay = np.atleast_1d(np.asarray(delay)).astype(int)
         if (self.delay < 1).any():
@@ -74,7 +82,7 @@ class ThetaPlant:
         self._lag = int(self.delay[0]) if uniform else np.r_[self.delay, self.delay]
         self.reset()
 
-    def reset(self, theta=0.0):
+    def reset(self, theta: ArrayLike = 0.0) -> None:
         """At rest at heading ``theta`` [rad] with no past commands; sample 0."""
         n = self.n_cases
         self.k = 0
@@ -84,7 +92,7 @@ class ThetaPlant:
         self._inputs = InputHistory(int(self.delay.max()), 2 * n)
         self._pair = None
 
-    def measure(self):
+    def measure(self) -> np.ndarray:
         """The measured heading at the present sample [rad]: the true one plus camera noise."""
         if not self._noisy.size:
             return self.theta
@@ -98,7 +106,8 @@ class ThetaPlant:
         measured[self._noisy] += draw
         return measured
 
-    def step(self, u1, u2, torque=None, jump=None):
+    def step(self, u1: ArrayLike, u2: ArrayLike, torque: ArrayLike | None = None,
+             jump: ArrayLike | None = None) -> None:
         """Send the commands of this sample and advance to the next one.
 
         Parameters
@@ -169,7 +178,9 @@ class ModelPlant:
         commands; default ``model.theta_input_weights()``.
     """
 
-    def __init__(self, model, delay=None, noise_std=0.0, seed=0, quantise=False, weights=None):
+    def __init__(self, model: RobotModel, delay: int | None = None, noise_std: float = 0.0,
+                 seed: int = 0, quantise: bool = False,
+                 weights: tuple[float, float] | None = None) -> None:
         if not isinstance(model, RobotModel):
             raise ValueError(f"model must be a RobotModel, got {type(model).__name__}.")
         delay = model.delay if delay is None else delay
@@ -186,7 +197,8 @@ class ModelPlant:
         self.dt = model.dt
         self.reset()
 
-    def reset(self, initial=None, seed=None):
+    def reset(self, initial: Mapping[str, float] | None = None, seed: int | None = None
+              ) -> pd.Series:
         """At rest at ``initial`` (``x, y`` [px], ``theta`` [rad]; default 0); returns sample 0."""
         start = {"x": 0.0, "y": 0.0, "theta": 0.0}
         if initial is not None:
@@ -206,15 +218,15 @@ class ModelPlant:
         return self._measure()
 
     @property
-    def k(self):
+    def k(self) -> int:
         """Samples since the last reset."""
         return self._theta.k
 
-    def true_values(self):
+    def true_values(self) -> tuple[float, float, float]:
         """The noiseless state now as a tuple ``(x, y, theta)`` [px, px, rad]."""
         return self._state["x"][0], self._state["y"][0], float(self._theta.theta[0])
 
-    def true_pose(self):
+    def true_pose(self) -> pd.Series:
         """The noiseless state now: ``x, y`` [px], ``theta`` [rad] (as the robot's)."""
         return pd.Series(self.true_values(), index=["x", "y", "theta"], dtype=float)
 
@@ -224,7 +236,8 @@ class ModelPlant:
     def _measure(self):
         return pd.Series(self._values(), index=["x", "y", "theta"], dtype=float)
 
-    def step_values(self, u1, u2, torque=0.0, heading_jump=0.0):
+    def step_values(self, u1: float, u2: float, torque: float = 0.0, heading_jump: float = 0.0
+                    ) -> tuple[float, float, float]:
         """:meth:`step` returning a plain tuple ``(x, y, theta)`` (no pandas, for loops)."""
         theta_now = float(self._theta.theta[0])
         with np.errstate(invalid="ignore", over="ignore"):     # a diverging loop: NaN, not error
@@ -238,7 +251,8 @@ class ModelPlant:
                 s[c] = [a1 * s[c][0] + a2 * s[c][1] + (b1 * u1d + b2 * u2d) * factor, s[c][0]]
         return self._values()
 
-    def step(self, u1, u2, torque=0.0, heading_jump=0.0):
+    def step(self, u1: float, u2: float, torque: float = 0.0, heading_jump: float = 0.0
+             ) -> pd.Series:
         """Apply the commands of this sample; return the measurement at the next one.
 
         Parameters

@@ -7,30 +7,51 @@ a :class:`~paperlib.orientation.plants.ModelPlant` or on the
 :class:`~paperlib.orientation.plants.ThetaPlant` of ``N`` cases and returns a
 :class:`LoopBatch` whose ``metrics`` table has one row per case and whose
 :meth:`LoopBatch.to_pandas` gives the recorded trajectories. The plants live
-in :mod:`paperlib.orientation.plants` (exported here too); many loops on the robot at
+in :mod:`paperlib.orientation.plants`; many loops on the robot at
 once run on a fleet (:func:`paperlib.orientation.fleet_runner.fleet_closed_loop`).
 """
 
+from __future__ import annotations
+
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pandas as pd
 
 from .. import paper
 from ..model import PAPER_MODEL, RobotModel
-from .cases import controller_for_cases, perturbed_model, validate_cases
+from .cases import controller_for_cases, validate_cases
 from .controller import make_controller
 from .metrics import SETTLING_BAND, disturbance_metrics, step_metrics_batch
 from .plants import ModelPlant, ThetaPlant
-from .rootlocus import schur_stable
-from .stability import characteristic_polynomial
+from .stability import characteristic_polynomial, schur_stable
 
-__all__ = ["LoopBatch", "case_closed_loop", "closed_loop", "simulate_cases"]
+__all__ = ["LoopBatch", "closed_loop", "first_sample_at", "sample_count", "simulate_cases"]
 
 
-def _steps(duration, dt):
-    """Samples of a run of ``duration`` [s] at period ``dt`` [s] (at least two)."""
+def sample_count(duration: float, dt: float) -> int:
+    """Samples of a run of ``duration`` at period ``dt``: ``round(duration / dt)``, at least two.
+
+    Parameters
+    ----------
+    duration : float
+        Length of the run [s], finite and positive.
+    dt : float
+        Sample period [s].
+
+    Returns
+    -------
+    int
+        The number of samples (556 for 15 s at 27 ms).
+
+    Raises
+    ------
+    ValueError
+        ``duration`` is not a positive time, or is shorter than two samples.
+    """
     if not (np.isfinite(duration) and duration > 0):
         raise ValueError(f"duration must be a positive time in seconds, got {duration!r}.")
     n = int(round(duration / dt))
@@ -39,11 +60,17 @@ def _steps(duration, dt):
     return n
 
 
-def closed_loop(plant, kp, ki, scheme="none", *, horizon=None, model=None, weights=None,
-                setpoint=paper.STEP_SETPOINT_RAD, duration=paper.STEP_DURATION_S,
-                disturbance=0.0, disturbance_time=None, output_step=0.0,
-                output_step_time=None, command_limits=(paper.COMMAND_MIN, paper.COMMAND_MAX),
-                initial=None, seed=None, observer=None):
+def closed_loop(plant: Any, kp: float, ki: float, scheme: str = "none", *,
+                horizon: int | None = None, model: RobotModel | None = None,
+                weights: tuple[float, float] | None = None,
+                setpoint: float = paper.STEP_SETPOINT_RAD,
+                duration: float = paper.STEP_DURATION_S, disturbance: float = 0.0,
+                disturbance_time: float | None = None, output_step: float = 0.0,
+                output_step_time: float | None = None,
+                command_limits: tuple[float, float] | None = (paper.COMMAND_MIN,
+                                                               paper.COMMAND_MAX),
+                initial: Mapping[str, float] | None = None, seed: int | None = None,
+                observer: Any = None) -> pd.DataFrame:
     """Run the orientation loop on a plant: a set-point step and optional disturbances.
 
     Parameters
@@ -83,7 +110,7 @@ def closed_loop(plant, kp, ki, scheme="none", *, horizon=None, model=None, weigh
         Initial pose passed to ``plant.reset``.
     seed : int, optional
         Noise seed passed to ``plant.reset`` (the plant's own when omitted).
-    observer : paperlib.prediction.observer.ThetaObserver, optional
+    observer : paperlib.prediction.ThetaObserver, optional
         With ``scheme="predictor"``: the prediction starts from the observer's
         filtered state instead of the raw measurements (the PI acts on
         ``observer.predict(horizon)``); ``attrs["scheme"]`` is ``"observer"``.
@@ -130,10 +157,10 @@ def closed_loop(plant, kp, ki, scheme="none", *, horizon=None, model=None, weigh
         raise ValueError("kp, ki, setpoint and the disturbances must be finite.")
     weights = model.theta_input_weights() if weights is None else tuple(weights)
     dt = float(plant.dt)
-    n = _steps(duration, dt)
+    n = sample_count(duration, dt)
     t = np.arange(n) * dt
-    k_dist = _sample_at(disturbance_time, duration, dt)
-    k_jump = _sample_at(output_step_time, duration, dt)
+    k_dist = first_sample_at(disturbance_time, duration, dt)
+    k_jump = first_sample_at(output_step_time, duration, dt)
     if observer is not None and scheme != "predictor":
         raise ValueError("an observer replaces the predictor's raw start: use it with "
                          "scheme='predictor'.")
@@ -211,8 +238,23 @@ def _run(plant, controller, rec, measurement, n, setpoint, weights, disturbance,
             measurement = step(w1 * u, w2 * u, torque)
 
 
-def _sample_at(time, duration, dt):
-    """First sample index at or after ``time`` [s] (default half the duration)."""
+def first_sample_at(time: float | None, duration: float, dt: float) -> int:
+    """Index of the first sample at or after ``time``: when a disturbance starts.
+
+    Parameters
+    ----------
+    time : float or None
+        Time of the event [s], >= 0; None for half the run.
+    duration : float
+        Length of the run [s] (for the default).
+    dt : float
+        Sample period [s].
+
+    Returns
+    -------
+    int
+        ``ceil(time / dt)`` (with a 1e-9 tolerance for a time on a sample).
+    """
     time = duration / 2 if time is None else time
     if not (np.isfinite(time) and time >= 0):
         raise ValueError(f"disturbance and output-step times must be >= 0 s, got {time!r}.")
@@ -248,7 +290,7 @@ class LoopBatch:
     def __iter__(self):
         return iter((self.metrics, self.trajectories()))
 
-    def trajectories(self):
+    def trajectories(self) -> dict[str, np.ndarray]:
         """The recorded arrays as a dict: ``t`` and every ``(n, N)`` array that was recorded."""
         out = {"t": self.t, "theta_true": self.theta_true}
         for name in ("theta", "theta_fed", "u"):
@@ -256,7 +298,7 @@ class LoopBatch:
                 out[name] = getattr(self, name)
         return out
 
-    def to_pandas(self):
+    def to_pandas(self) -> pd.DataFrame:
         """The trajectories as one long table: ``case, t`` and the recorded signals."""
         arrays = self.trajectories()
         n, n_cases = self.theta_true.shape
@@ -267,9 +309,10 @@ class LoopBatch:
         return pd.DataFrame(table)
 
 
-def simulate_cases(model, cases, *, duration=paper.STEP_DURATION_S,
-                   setpoint=paper.STEP_SETPOINT_RAD, quantise=False, record=False,
-                   band=SETTLING_BAND):
+def simulate_cases(model: RobotModel, cases: pd.DataFrame, *,
+                   duration: float = paper.STEP_DURATION_S,
+                   setpoint: float = paper.STEP_SETPOINT_RAD, quantise: bool = False,
+                   record: bool = False, band: float = SETTLING_BAND) -> LoopBatch:
     """Closed-loop set-point steps of many cases at once, with their metrics.
 
     A loop over time, arrays over the cases: the control law is one
@@ -303,7 +346,7 @@ def simulate_cases(model, cases, *, duration=paper.STEP_DURATION_S,
         ``metrics``: the cases followed by ``stable`` (the unsaturated linear
         closed loop has every pole strictly inside the unit circle:
         :func:`paperlib.orientation.stability.characteristic_polynomial` and
-        :func:`paperlib.orientation.rootlocus.schur_stable`), ``settled`` (finite
+        :func:`paperlib.orientation.stability.schur_stable`), ``settled`` (finite
         settling time), and the step metrics of the plant's actual heading
         (``theta_true``, without the measurement noise;
         :func:`paperlib.orientation.metrics.step_metrics_batch`, on the samples before a
@@ -318,7 +361,7 @@ def simulate_cases(model, cases, *, duration=paper.STEP_DURATION_S,
     clean = validate_cases(cases, duration)
     n_cases = len(clean)
     dt = model.dt
-    n = _steps(duration, dt)
+    n = sample_count(duration, dt)
     t = np.arange(n) * dt
     controller, (a1, a2, b1, b2), (w1, w2) = controller_for_cases(model, clean)
     delay = clean["true_delay"].to_numpy()
@@ -372,36 +415,3 @@ def simulate_cases(model, cases, *, duration=paper.STEP_DURATION_S,
     if record:
         return LoopBatch(result, t, actual, measured, fed_rec, u_rec)
     return LoopBatch(result, t, actual)
-
-
-def case_closed_loop(model, case, *, duration=paper.STEP_DURATION_S,
-                     setpoint=paper.STEP_SETPOINT_RAD, quantise=False):
-    """One case through :func:`closed_loop` (the reference for a batch).
-
-    Parameters
-    ----------
-    model : RobotModel
-        The plant.
-    case : mapping or pandas.Series
-        One row of a ``cases`` table.
-    duration, setpoint : float
-        As in :func:`simulate_cases` [s], [rad].
-    quantise : bool
-        Quantised commands (:class:`ModelPlant`).
-
-    Returns
-    -------
-    pandas.DataFrame
-        The :func:`closed_loop` trajectories.
-    """
-    row = validate_cases(pd.DataFrame([dict(case)]), duration).iloc[0]
-    plant = ModelPlant(model, delay=int(row["true_delay"]), noise_std=row["noise_std"],
-                           seed=int(row["seed"]), quantise=quantise)
-    controller_model = perturbed_model(model, row["gain_error"], row["pole_error"],
-                                       int(row["predictor_delay"]))
-    horizon = int(row["horizon"]) if row["scheme"] != "none" else None
-    return closed_loop(
-        plant, row["kp"], row["ki"], row["scheme"], horizon=horizon, model=controller_model,
-        weights=model.theta_input_weights(), setpoint=setpoint, duration=duration,
-        disturbance=row["disturbance"], disturbance_time=row["disturbance_time"],
-        output_step=row["output_step"], output_step_time=row["output_step_time"])

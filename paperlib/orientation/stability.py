@@ -1,23 +1,34 @@
-"""Linear analysis of the orientation loops: characteristic polynomials, loop poles,
-critical gains of the loops and against the delay.
+"""Linear analysis of the orientation loops: the Schur test, characteristic polynomials, loop
+poles, critical gains (of a transfer function, of the loops and against the delay).
 
 Everything here ignores saturation and quantisation, as any linear analysis
 does; :func:`paperlib.orientation.runners.simulate_cases` reports the same ``stable`` flag
 from :func:`characteristic_polynomial` beside its nonlinear runs.
 """
 
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
 import numpy as np
 import pandas as pd
+from numpy.typing import ArrayLike
 
+from .. import lazy
 from ..datasets.schema import check_whole_numbers
 from ..model import RobotModel
 from .cases import controller_for_cases, make_cases, validate_cases
-from .controller import SCHEMES, default_horizon
-from .rootlocus import critical_gain_of_polynomials, monic_theta_polynomials, schur_stable
+from .controller import LoopController, default_horizon
+from .schemes import SCHEMES
 
-__all__ = ["characteristic_polynomial", "critical_gain_table", "critical_gain_vs_delay",
-           "critical_kp", "loop_critical_gain", "loop_margins", "loop_poles", "loop_polynomials",
-           "spectral_radius"]
+if TYPE_CHECKING:
+    import control
+
+__all__ = ["case_polynomials", "characteristic_polynomial", "critical_gain",
+           "critical_gain_of_polynomials", "critical_gain_table", "critical_gain_vs_delay",
+           "critical_kp", "loop_critical_gain", "monic_theta_polynomials", "schur_stable",
+           "siso_polynomials"]
 
 
 def _poly_mul(a, b):
@@ -43,12 +54,13 @@ def _delay_poly(gain, lag, length):
     return out
 
 
-def characteristic_polynomial(controller, plant_a1, plant_a2, plant_gain, plant_delay):
+def characteristic_polynomial(controller: LoopController, plant_a1: ArrayLike, plant_a2: ArrayLike,
+                              plant_gain: ArrayLike, plant_delay: ArrayLike) -> np.ndarray:
     """Characteristic polynomial of the unsaturated closed loop, per case, in ``z^-1``.
 
     Row ``i`` holds ``c0, c1, ...`` of ``c0 + c1 z^-1 + ...`` (``c0 = 1``);
     the loop is stable when every root of ``z^M c(1/z)`` is inside the unit
-    circle (:func:`paperlib.orientation.rootlocus.schur_stable`). With ``A`` the plant's
+    circle (:func:`schur_stable`). With ``A`` the plant's
     ``1 - a1 z^-1 - a2 z^-2``, ``Am`` the controller model's, ``N_c = (Kp + Ki) -
     Kp z^-1`` the PI, ``F`` the predictor's input terms and ``S`` the Smith
     branch::
@@ -134,69 +146,29 @@ def _deflate_unit_root(poly, rows):
     return out
 
 
-
-def loop_poles(model, cases):
-    """Closed-loop poles of the unsaturated linear loop of every case.
-
-    The roots of :func:`characteristic_polynomial` (the
-    polynomial behind the ``stable`` column of :func:`paperlib.orientation.simulate_cases`), found
-    as the eigenvalues of the companion matrices of all cases at once
-    (``numpy.linalg.eigvals`` on a stack; ``numpy.roots`` would take one
-    polynomial at a time).
+def case_polynomials(model: RobotModel, clean: pd.DataFrame) -> np.ndarray:
+    """:func:`characteristic_polynomial` of every case of a validated case table.
 
     Parameters
     ----------
     model : RobotModel
-        The plant (its theta line); the controller's model of each case is
+        The plant (its theta line); each case's controller model is
         :func:`paperlib.orientation.cases.perturbed_model` of it.
-    cases : pandas.DataFrame
-        Columns :data:`paperlib.orientation.CASE_COLUMNS` (noise and seed are irrelevant here).
+    clean : pandas.DataFrame
+        Cases checked by :func:`paperlib.orientation.cases.validate_cases`.
 
     Returns
     -------
     numpy.ndarray
-        Complex, shape ``(N, M)``, each row sorted by decreasing magnitude.
-        Cases of lower order than the largest are padded with poles at 0
-        (a delay adds poles at the origin, so these are genuine poles of the
-        padded polynomial, and they never change the spectral radius).
+        Shape ``(N, M + 1)``: coefficients in ascending powers of ``z^-1``.
     """
-    if not isinstance(model, RobotModel):
-        raise ValueError(f"model must be a RobotModel, got {type(model).__name__}.")
-    return _poles_of(_case_polynomials(model, validate_cases(cases)))
-
-
-def _case_polynomials(model, clean):
-    """:func:`characteristic_polynomial` of every case of a validated case table."""
     controller, (a1, a2, b1, b2), (w1, w2) = controller_for_cases(model, clean)
     return characteristic_polynomial(controller, a1, a2, b1 * w1 + b2 * w2,
                                      clean["true_delay"].to_numpy())
 
 
-def _poles_of(poly):
-    """Roots of each row of ``poly`` (in z^-1), sorted by decreasing magnitude (see loop_poles)."""
-    # roots at 0 are split off exactly: as eigenvalues, a k-fold zero would come out
-    # perturbed by eps^(1/k), which is 0.04 for the ten of a long delay; trailing
-    # coefficients at rounding level (left by the deflation of 1 - z^-1) count as zero
-    nonzero = np.abs(poly) > 1e-12 * np.abs(poly).max(axis=1, keepdims=True)
-    orders = poly.shape[1] - 1 - np.argmax(nonzero[:, ::-1], axis=1)
-    poles = np.zeros((len(poly), poly.shape[1] - 1), dtype=complex)
-    for order in np.unique(orders[orders > 0]):          # a few distinct orders, not cases
-        rows = np.flatnonzero(orders == order)
-        companion = np.zeros((rows.size, order, order))
-        companion[:, 0, :] = -poly[rows, 1:order + 1] / poly[rows, :1]
-        companion[:, np.arange(1, order), np.arange(order - 1)] = 1.0
-        poles[rows, :order] = np.linalg.eigvals(companion)
-    poles = poles[:, :max(int(orders.max()), 0)]
-    return np.take_along_axis(poles, np.argsort(-np.abs(poles), axis=1, kind="stable"), axis=1)
-
-
-def spectral_radius(model, cases):
-    """Largest pole magnitude of each case's linear loop (< 1: stable); see :func:`loop_poles`."""
-    poles = loop_poles(model, cases)
-    return np.abs(poles[:, 0]) if poles.shape[1] else np.zeros(len(poles))
-
-
-def critical_kp(model, cases, kp_max=5.0, n_grid=200, tol=1e-9):
+def critical_kp(model: RobotModel, cases: pd.DataFrame, kp_max: float = 5.0, n_grid: int = 200,
+                tol: float = 1e-9) -> np.ndarray:
     """The proportional gain at which each case's linear loop loses stability.
 
     For every case (its ``kp`` column is ignored; ``ki``, the scheme, the
@@ -204,7 +176,7 @@ def critical_kp(model, cases, kp_max=5.0, n_grid=200, tol=1e-9):
     grid from ``1e-4 kp_max`` to ``kp_max``; between the first stable grid
     point and the first unstable one after it, the boundary is refined by
     bisection of the Schur-Cohn test (spectral radius below 1,
-    :func:`paperlib.orientation.rootlocus.schur_stable`), vectorised over the cases.
+    :func:`schur_stable`), vectorised over the cases.
     With a perfect model and ``ki = 0`` this is :func:`loop_critical_gain`
     (the root-locus limit); with a wrong delay or gain in the predictor's
     model it is the limit no root locus of eq. (6) shows.
@@ -236,10 +208,10 @@ def critical_kp(model, cases, kp_max=5.0, n_grid=200, tol=1e-9):
     n = len(clean)
     # the characteristic polynomial is affine in Kp (the PI's numerator is Ki + Kp (1 - z^-1)
     # and nothing else depends on Kp): c(Kp) = c0 + Kp c1, built once, so the scan and the
-    # bisection only run the Schur-Cohn test (rootlocus.schur_stable: spectral radius < 1,
+    # bisection only run the Schur-Cohn test (schur_stable: spectral radius < 1,
     # without roots), with no case table rebuilt per step
-    c0 = _case_polynomials(model, clean.assign(kp=0.0))
-    c1 = _case_polynomials(model, clean.assign(kp=1.0)) - c0
+    c0 = case_polynomials(model, clean.assign(kp=0.0))
+    c1 = case_polynomials(model, clean.assign(kp=1.0)) - c0
     grid = np.geomspace(1e-4 * kp_max, kp_max, int(n_grid))
     scan = (c0[:, None, :] + grid[None, :, None] * c1[:, None, :]).reshape(n * grid.size, -1)
     stable = schur_stable(scan).reshape(n, grid.size)
@@ -261,12 +233,13 @@ def critical_kp(model, cases, kp_max=5.0, n_grid=200, tol=1e-9):
     return result
 
 
-def loop_critical_gain(model, scheme="none", horizon=None):
+def loop_critical_gain(model: RobotModel, scheme: str = "none", horizon: int | None = None
+                       ) -> float:
     """Largest proportional gain [u per rad] of the nominal loop, from the root locus.
 
     With a perfect model, the predictor and the Smith predictor leave the
     delay ``D - horizon`` in the loop, so this is
-    :func:`~paperlib.orientation.rootlocus.critical_gain` of the theta channel with that
+    :func:`critical_gain` of the theta channel with that
     delay (``D`` for ``"none"``).
     """
     if scheme not in SCHEMES:
@@ -278,14 +251,13 @@ def loop_critical_gain(model, scheme="none", horizon=None):
         *model.with_changes(delay=remaining).theta_polynomials(single_input=True))
 
 
-
-
-def critical_gain_vs_delay(model, delays, extra_delay=0):
+def critical_gain_vs_delay(model: RobotModel, delays: ArrayLike, extra_delay: int = 0
+                           ) -> pd.DataFrame:
     """Stability limit of the orientation loop of eq. (6) against the delay.
 
     For each delay ``d`` the model's theta line is taken with input delay
     ``d`` (``model.with_changes(delay=d)``) plus ``extra_delay`` samples, and
-    :func:`paperlib.orientation.rootlocus.critical_gain` is applied to the monic channel
+    :func:`critical_gain` is applied to the monic channel
     :func:`paperlib.orientation.rootlocus.monic_theta_tf`, i.e. to
     ``z^-n / ((z - 1)(z - p))`` with ``n = d + extra_delay - 2`` (the
     difference equation ``theta_k = a1 theta_{k-1} + a2 theta_{k-2} + b u_{k-d}``
@@ -351,8 +323,7 @@ def _limits_frame(model, delays, extra, limits):
                          "controller_gain": np.divide(limits, model.theta_gain())})
 
 
-
-def critical_gain_table(model, delays):
+def critical_gain_table(model: RobotModel, delays: ArrayLike) -> pd.DataFrame:
     """Stability limits against the delay, in the paper's convention and in the loop's.
 
     Parameters
@@ -397,179 +368,212 @@ def critical_gain_table(model, delays):
     })
 
 
-
-# ------------------------------------------------------------------ margins and sensitivity
-def _z_tf(num, den, dt):
-    """``num(z^-1) / den(z^-1)`` (coefficients in ascending powers of z^-1) as a control.tf in z."""
-    import control
-
-    n = max(len(num), len(den))
-    num = np.pad(np.asarray(num, dtype=float), (0, n - len(num)))
-    den = np.pad(np.asarray(den, dtype=float), (0, n - len(den)))
-    return control.tf(num, den, dt)
+#: Frequencies on the grid that brackets the crossings (per unit of the half circle).
+_GRID = 20001
 
 
-def loop_polynomials(model, kp, ki, scheme="none", *, horizon=None, plant=None):
-    """The loop of one PI and compensator as polynomials in ``z^-1``, broken at the command ``u``.
+def siso_polynomials(sys: control.LTI) -> tuple[np.ndarray, np.ndarray, bool]:
+    """Numerator and denominator (highest power first) of a SISO LTI system, and its dt."""
+    control = lazy.python_control()
 
-    With ``C = ((Kp + Ki) - Kp z^-1) / (1 - z^-1)`` the PI, ``P = g z^-D / A``
-    the plant's theta channel and ``M`` what the compensator feeds back per
-    unit of the measured heading, the loop gain is ``L = C (M P + F)``: ``M =
-    1, F = 0`` for the PI alone; ``M = alpha + beta z^-1`` and ``F`` the
-    predictor's input terms (:func:`paperlib.orientation.controller.predictor_coefficients`);
-    ``M = 1`` and ``F = g (z^-(Dm-h) - z^-Dm) / Am`` for the Smith predictor.
+    if isinstance(sys, control.StateSpace):
+        sys = control.ss2tf(sys)
+    if not isinstance(sys, control.TransferFunction):
+        raise ValueError(f"sys must be a python-control TransferFunction or StateSpace, got "
+                         f"{type(sys).__name__}; build it with control.tf(num, den[, dt]).")
+    if sys.ninputs != 1 or sys.noutputs != 1:
+        raise ValueError(f"sys must be SISO, got {sys.noutputs} outputs x {sys.ninputs} inputs; "
+                         "pick one channel, e.g. sys[0, 0], or use theta_tf(single_input=True).")
+    num = np.trim_zeros(np.atleast_1d(np.asarray(sys.num[0][0], dtype=float)), "f")
+    den = np.trim_zeros(np.atleast_1d(np.asarray(sys.den[0][0], dtype=float)), "f")
+    if num.size == 0 or not np.any(num):
+        raise ValueError("sys has a zero numerator; 1 + K G = 0 has no locus to follow.")
+    if not (np.isfinite(num).all() and np.isfinite(den).all()):
+        raise ValueError("sys has NaN or inf coefficients; give a finite transfer function.")
+    return num, den, bool(sys.isdtime())
+
+
+def monic_theta_polynomials(model: RobotModel, extra_delay: int = 0
+                            ) -> tuple[np.ndarray, np.ndarray]:
+    """Numerator and denominator of :func:`monic_theta_tf`, without python-control.
+
+    ``(z^(2-d) padding, z^(d-2) (z^2 - a1 z - a2))``: the locus of the paper as
+    polynomials for :func:`critical_gain_of_polynomials`.
+    """
+    num, den = model.theta_polynomials(extra_delay, single_input=True)
+    return num / model.theta_gain(), den
+
+
+def _crossing_gain(num, den, point):
+    """K = -den/num at a point of the stability boundary (complex)."""
+    return -np.polyval(den, point) / np.polyval(num, point)
+
+
+def critical_gain(sys: control.LTI) -> float:
+    """Smallest gain K > 0 at which a root of ``1 + K G = 0`` reaches the stability boundary.
+
+    The boundary is the unit circle for a discrete ``sys`` and the imaginary
+    axis for a continuous one. At a boundary point ``p`` (``p = e^{jw}`` or
+    ``p = jw``) the characteristic polynomial ``den + K num`` vanishes for the
+    single gain ``K(w) = -den(p) / num(p)``, which must be real. The crossings
+    are therefore the zeros of ``Im K(w)``, computed as
+    ``Im(den(p) conj(num(p)))``. They are bracketed by the sign changes of this
+    function on a fine frequency grid, joined by the boundary roots of the
+    polynomial ``den(z) num(1/z) - num(z) den(1/z)`` (discrete) or of the real
+    polynomial in ``w`` (continuous) so that tangencies are not missed, and
+    refined with Brent's method; the real points ``z = +-1`` (``s = 0``) are
+    checked directly. The smallest positive real ``K`` among them is returned.
+
+    A margin routine is not used on purpose: a gain margin picks one phase
+    crossover, which need not be the first crossing of the locus.
 
     Parameters
     ----------
-    model : RobotModel
-        The controller's model (predictor, Smith predictor, weights).
-    kp, ki : float
-        PI gains [u per rad], [u per rad per sample].
-    scheme : str
-        ``"none"``, ``"predictor"`` or ``"smith"``.
-    horizon : int, optional
-        Steps compensated (default ``Dm - 1``).
-    plant : RobotModel, optional
-        The plant (default ``model``: a perfect model).
+    sys : control.TransferFunction or control.StateSpace
+        SISO open loop ``G``, discrete or continuous.
 
     Returns
     -------
-    dict
-        Arrays in ascending powers of ``z^-1``: ``loop_num``, ``loop_den``
-        (``L``), ``pi_num``, ``pi_den`` (``C``; ``Kp`` alone when ``Ki = 0``),
-        ``meas`` (``M``) and ``inner_den`` (the denominator of ``M P + F``).
-        Modes that cancel (the model's integrator in the Smith branch, the
-        PI's integrator when ``Ki = 0``) are cancelled.
+    float
+        The critical gain, ``math.inf`` if no branch reaches the boundary for
+        any ``K > 0``. For an open loop that is unstable, this can be the gain
+        at which the closed loop *becomes* stable (the first crossing).
+
+    Raises
+    ------
+    ValueError
+        ``sys`` is not a python-control LTI system, is not SISO, or has a zero
+        numerator.
+
+    Examples
+    --------
+    >>> import control
+    >>> round(critical_gain(control.tf([1], [1, 3, 2, 0])), 6)   # K / (s (s+1) (s+2))
+    6.0
     """
-    from .controller import channel_terms, predictor_coefficients
+    return critical_gain_of_polynomials(*siso_polynomials(sys))
 
-    if scheme not in SCHEMES:
-        raise ValueError(f"unknown scheme {scheme!r}; use one of {list(SCHEMES)}.")
-    plant = model if plant is None else plant
-    weights = model.theta_input_weights()
-    a1, a2, g, dm = channel_terms(model, weights)
-    pa1, pa2, pg, pdel = channel_terms(plant, weights)
-    h = int(default_horizon(scheme, dm, np.nan if horizon is None else horizon))
-    A = np.array([1.0, -pa1, -pa2])
-    Am = np.array([1.0, -a1, -a2])
-    plant_num = np.zeros(pdel + 1)
-    plant_num[pdel] = pg
-    if scheme == "predictor":
-        alpha, beta, c = predictor_coefficients(a1, a2, g, dm, h)
-        meas = np.array([alpha[0], beta[0]])
-        f_num, f_den = np.r_[0.0, c[0]], np.array([1.0])
-    elif scheme == "smith":
-        meas = np.array([1.0])
-        f_num = np.zeros(dm + 1)
-        if abs(a1 + a2 - 1.0) < 1e-9:
-            # the model's integrator is shared with (z^-(Dm-h) - z^-Dm): cancel the hidden mode
-            f_num[dm - h:dm] = g
-            f_den = np.array([1.0, a2])
-        else:
-            f_num[dm - h] += g
-            f_num[dm] -= g
-            f_den = Am
+
+def critical_gain_of_polynomials(num: ArrayLike, den: ArrayLike, discrete: bool = True) -> float:
+    """:func:`critical_gain` of ``G = num / den`` given as polynomials (highest power first).
+
+    The same computation without building a python-control system (whose
+    import costs seconds); ``discrete`` selects the unit circle (True) or the
+    imaginary axis (False) as the stability boundary.
+    """
+    brentq = lazy.scipy_optimize().brentq
+
+    num = np.trim_zeros(np.atleast_1d(np.asarray(num, dtype=float)), "f")
+    den = np.trim_zeros(np.atleast_1d(np.asarray(den, dtype=float)), "f")
+    if num.size == 0 or not np.any(num):
+        raise ValueError("the numerator is zero; 1 + K G = 0 has no locus to follow.")
+    if not (np.isfinite(num).all() and np.isfinite(den).all()):
+        raise ValueError("num or den has NaN or inf coefficients; give finite polynomials.")
+    scale = np.abs(den).max() / np.abs(num).max()
+    tiny = 1e-9 * scale
+    candidates = []
+
+    def add(point):
+        k = _crossing_gain(num, den, point)
+        if np.isfinite(k) and abs(k.imag) <= 1e-6 * max(abs(k.real), tiny) and k.real > tiny:
+            candidates.append(float(k.real))
+
+    if discrete:
+        def boundary(w):
+            return np.exp(1j * w)
+        span = (0.0, math.pi)
+        for point in (1.0, -1.0):
+            if np.polyval(num, point) != 0:
+                add(complex(point))
+        # den(z) num(1/z) - num(z) den(1/z), times z^n: its unit-circle roots hold every crossing
+        n = max(len(num), len(den)) - 1
+        numr = np.r_[np.zeros(n + 1 - len(num)), num]
+        denr = np.r_[np.zeros(n + 1 - len(den)), den]
+        poly = np.polysub(np.polymul(denr, numr[::-1]), np.polymul(numr, denr[::-1]))
+        extra = _boundary_roots(poly, lambda r: abs(abs(r) - 1), np.angle)
     else:
-        meas, f_num, f_den = np.array([1.0]), np.array([0.0]), np.array([1.0])
-    # M P + F = (meas plant_num f_den + f_num A) / (A f_den)
-    inner_num = _poly_sum(np.convolve(np.convolve(meas, plant_num), f_den), np.convolve(f_num, A))
-    inner_den = np.convolve(A, f_den)
-    if ki == 0:            # a P loop: the velocity form's integrator cancels
-        pi_num, pi_den = np.array([float(kp)]), np.array([1.0])
-    else:
-        pi_num, pi_den = np.array([kp + ki, -kp]), np.array([1.0, -1.0])
-    return {"loop_num": np.convolve(pi_num, inner_num), "loop_den": np.convolve(pi_den, inner_den),
-            "pi_num": pi_num, "pi_den": pi_den, "meas": meas, "inner_den": inner_den}
+        # w in [0, inf) mapped to phi in [0, pi/2) with w = tan(phi)
+        def boundary(phi):
+            return 1j * np.tan(phi)
+        span = (0.0, math.pi / 2)
+        if np.polyval(num, 0.0) != 0:
+            add(0j)
+        # Im(den(jw) conj(num(jw))) is a real polynomial in w
+        jd = den * (1j ** np.arange(len(den) - 1, -1, -1))
+        jn = num * (1j ** np.arange(len(num) - 1, -1, -1))
+        poly = np.polymul(jd, np.conj(jn)).imag
+        extra = _boundary_roots(poly, lambda r: abs(r.imag), lambda r: np.arctan(r.real))
+
+    def im_part(w):
+        p = boundary(w)
+        return float((np.polyval(den, p) * np.conj(np.polyval(num, p))).imag)
+
+    grid = np.linspace(*span, _GRID)[1:-1]
+    points = boundary(grid)
+    values = (np.polyval(den, points) * np.conj(np.polyval(num, points))).imag
+    brackets = [(grid[i], grid[i + 1]) for i in np.flatnonzero(np.sign(values[:-1])
+                                                                * np.sign(values[1:]) < 0)]
+    step = grid[1] - grid[0]
+    for w in extra:
+        if span[0] < w < span[1]:
+            lo, hi = max(w - step, span[0] + 1e-15), min(w + step, span[1] - 1e-15)
+            if im_part(lo) * im_part(hi) < 0:
+                brackets.append((lo, hi))
+            else:                                 # a tangency: keep the polished root
+                add(boundary(w))
+    for lo, hi in brackets:
+        if im_part(lo) == 0:
+            add(boundary(lo))
+            continue
+        w = brentq(im_part, lo, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps)
+        add(boundary(w))
+    return min(candidates) if candidates else math.inf
 
 
-def _poly_sum(a, b):
-    n = max(len(a), len(b))
-    return np.pad(a, (0, n - len(a))) + np.pad(b, (0, n - len(b)))
+def _boundary_roots(poly, distance, to_frequency):
+    """Roots of ``poly`` that lie (numerically) on the boundary, as frequencies."""
+    poly = np.trim_zeros(np.asarray(poly, dtype=float), "f")
+    if poly.size < 2 or not np.any(poly):
+        return []
+    roots = np.roots(poly)
+    return [float(to_frequency(r)) for r in roots if distance(r) < 1e-6]
 
 
-def _spectral_radius_of(poly):
-    poly = np.trim_zeros(np.asarray(poly, dtype=float), "b")
-    return np.abs(np.roots(poly)).max() if len(poly) > 1 else 0.0
+def schur_stable(coefficients: ArrayLike) -> np.ndarray | bool:
+    """Whether every root of each polynomial lies strictly inside the unit circle.
 
-
-def loop_margins(model, loops, *, plant=None, max_gain=1e3, max_extra_delay=200, n_noise=4000):
-    """Gain, phase and delay margins, peak sensitivity and noise-to-command gain of PI loops.
-
-    The margins of ``L`` (:func:`loop_polynomials`) by python-control's
-    ``stability_margins`` on the discrete transfer function, beside two exact
-    computations from the characteristic polynomial ``den(L) + k num(L)``:
-    ``gain_margin_exact``, the factor on ``L`` at which a closed-loop pole
-    reaches the unit circle (bisection of the largest root magnitude), and
-    ``delay_margin_exact``, the most whole samples of extra delay the loop
-    stays stable with (a discrete loop can only be delayed by whole samples;
-    ``phase margin / crossover`` is the continuous bound).
+    The Schur-Cohn (Jury) test by the step-down recursion of the reflection
+    coefficients, vectorised over rows: a polynomial is Schur stable if and
+    only if every reflection coefficient has magnitude below 1. Written out
+    because numpy and scipy offer only root finding, one polynomial at a
+    time.
 
     Parameters
     ----------
-    model : RobotModel
-        The controller's model.
-    loops : pandas.DataFrame
-        One row per loop, indexed by a label, with ``scheme``, ``kp`` [u per
-        rad], ``ki`` [u per rad per sample] and optionally ``horizon``.
-    plant : RobotModel, optional
-        The plant (default ``model``).
-    max_gain : float
-        Largest factor searched for the exact gain margin.
-    max_extra_delay : int
-        Largest extra delay searched [samples].
-    n_noise : int
-        Samples of the impulse responses behind ``noise_to_command``.
+    coefficients : array_like
+        Shape ``(N, M + 1)`` (or ``(M + 1,)``): ``c0 z^M + c1 z^(M-1) + ... + cM``,
+        i.e. ``c0 + c1 z^-1 + ... + cM z^-M``; ``c0`` must be non-zero.
+        Trailing zeros (roots at 0) are allowed.
 
     Returns
     -------
-    pandas.DataFrame
-        One row per loop: ``gain_margin`` (python-control, a factor),
-        ``gain_margin_exact``, ``phase_margin`` [deg], ``crossover``
-        [rad/sample], ``delay_margin`` [samples, phase margin / crossover],
-        ``delay_margin_exact`` [whole samples], ``peak_sensitivity`` (max
-        ``|S|``, ``S = 1 / (1 + L)``) and ``noise_to_command``: the rms of
-        ``u`` per rms of white camera noise on the heading [u per rad], the
-        2-norm of ``-C M / (1 + L)``.
+    numpy.ndarray of bool
+        Shape ``(N,)`` (or a bool for one polynomial).
     """
-    import control
-
-    from .rootlocus import schur_stable
-
-    rows = {}
-    for label, row in loops.iterrows():
-        h = row.get("horizon", np.nan)
-        p = loop_polynomials(model, float(row["kp"]), float(row["ki"]), str(row["scheme"]),
-                             horizon=None if pd.isna(h) else int(h), plant=plant)
-        num, den = p["loop_num"], p["loop_den"]
-        L = _z_tf(num, den, model.dt)
-        gm, pm, sm, _, wgc, _ = control.stability_margins(L, method="poly")
-        closed = _poly_sum(den, num)
-        if not schur_stable(closed[None, :])[0]:
-            raise ValueError(f"loop {label!r} is unstable; margins are defined for stable loops.")
-
-        def stable_at(k, num=num, den=den):
-            return _spectral_radius_of(_poly_sum(den, k * num)) < 1.0
-
-        lo, hi = 1.0, max_gain
-        if stable_at(hi):
-            gm_exact = np.inf
-        else:
-            for _ in range(60):
-                mid = np.sqrt(lo * hi)
-                lo, hi = (mid, hi) if stable_at(mid) else (lo, mid)
-            gm_exact = np.sqrt(lo * hi)
-        extra = 0
-        while extra < max_extra_delay and _spectral_radius_of(
-                _poly_sum(den, np.r_[np.zeros(extra + 1), num])) < 1.0:
-            extra += 1
-        # noise n on the measured heading -> u = -C M n / (1 + L)
-        t_num = np.convolve(np.convolve(p["pi_num"], p["meas"]), p["inner_den"])
-        from scipy import signal  # on first use: importing scipy.signal costs seconds
-
-        impulse = signal.lfilter(t_num, closed, np.r_[1.0, np.zeros(n_noise - 1)])
-        rows[label] = {"gain_margin": float(gm), "gain_margin_exact": float(gm_exact),
-                       "phase_margin": float(pm), "crossover": float(wgc * model.dt),
-                       "delay_margin": float(np.radians(pm) / (wgc * model.dt)),
-                       "delay_margin_exact": int(extra), "peak_sensitivity": float(1.0 / sm),
-                       "noise_to_command": float(np.sqrt(np.sum(impulse ** 2)))}
-    return pd.DataFrame(rows).T
+    c = np.asarray(coefficients, dtype=float)
+    single = c.ndim == 1
+    c = np.atleast_2d(c)
+    if c.ndim != 2 or c.shape[1] < 1:
+        raise ValueError("coefficients must be a 2-D array, one polynomial per row.")
+    finite = np.isfinite(c).all(axis=1)
+    lead = c[:, 0]
+    if (finite & (lead == 0)).any():
+        raise ValueError("a polynomial has a zero leading coefficient c0; trim leading zeros.")
+    a = np.where(finite[:, None], c / np.where(lead == 0, 1.0, lead)[:, None], 0.0)
+    stable = finite.copy()
+    for m in range(a.shape[1] - 1, 0, -1):
+        k = a[:, m]
+        stable &= np.abs(k) < 1.0
+        k = np.where(stable, k, 0.0)
+        a = (a[:, :m] - k[:, None] * a[:, m:0:-1]) / (1.0 - k * k)[:, None]
+    return bool(stable[0]) if single else stable

@@ -5,16 +5,20 @@
 score the grid points with :func:`paperlib.orientation.runners.simulate_cases` on the model.
 """
 
+from __future__ import annotations
+
 import itertools
+from collections.abc import Iterable
 
 import numpy as np
 import pandas as pd
+from numpy.typing import ArrayLike
 
 from .. import paper
+from ..model import RobotModel
 from .cases import make_cases
-from .rootlocus import critical_gain_of_polynomials, monic_theta_polynomials
 from .runners import simulate_cases
-from .stability import loop_critical_gain
+from .stability import critical_gain_of_polynomials, loop_critical_gain, monic_theta_polynomials
 
 __all__ = ["SIMC_INTEGRAL_FACTOR", "gain_margin_gains", "integrating_gain", "simc_integral_gain",
            "tune_pi", "tune_pi_simc"]
@@ -42,9 +46,12 @@ def _score_grid(model, cases, duration, setpoint, quantise, max_settling, max_ov
     return grid.loc[grid.loc[grid["admissible"], "iae"].idxmin()].copy(), grid
 
 
-def tune_pi(model, scheme="none", *, horizon=None, kp_grid=None, ki_grid=None,
-            max_overshoot=25.0, max_settling=None, noise_std=0.0, n_seeds=1, quantise=False,
-            duration=paper.STEP_DURATION_S, setpoint=paper.STEP_SETPOINT_RAD, true_delay=None):
+def tune_pi(model: RobotModel, scheme: str = "none", *, horizon: int | None = None,
+            kp_grid: ArrayLike | None = None, ki_grid: ArrayLike | None = None,
+            max_overshoot: float = 25.0, max_settling: float | None = None,
+            noise_std: float = 0.0, n_seeds: int = 1, quantise: bool = False,
+            duration: float = paper.STEP_DURATION_S, setpoint: float = paper.STEP_SETPOINT_RAD,
+            true_delay: int | None = None) -> tuple[pd.Series, pd.DataFrame]:
     """Grid search of the PI gains by one rule: least IAE with overshoot <= ``max_overshoot``.
 
     Every grid point is run as ``n_seeds`` cases of :func:`paperlib.orientation.simulate_cases` on
@@ -124,7 +131,7 @@ def tune_pi(model, scheme="none", *, horizon=None, kp_grid=None, ki_grid=None,
 SIMC_INTEGRAL_FACTOR = 4.0
 
 
-def integrating_gain(model):
+def integrating_gain(model: RobotModel) -> float:
     """Integrating gain per sample of the theta channel, ``K / (1 + a2)`` [rad per u per sample].
 
     The theta line ``(1 - a1 z^-1 - a2 z^-2) theta = K z^-d u`` with
@@ -148,7 +155,8 @@ def integrating_gain(model):
     return model.theta_gain() / (1.0 + a2)
 
 
-def simc_integral_gain(kp, gain, factor=SIMC_INTEGRAL_FACTOR):
+def simc_integral_gain(kp: ArrayLike, gain: float, factor: float = SIMC_INTEGRAL_FACTOR
+                       ) -> np.ndarray | float:
     """Integral gain of the SIMC PI for an integrating plant, given its proportional gain.
 
     Skogestad's SIMC rule for ``k' e^{-theta s} / s`` sets ``Kp = 1 / (k' (tau_c + theta))``
@@ -185,10 +193,12 @@ def simc_integral_gain(kp, gain, factor=SIMC_INTEGRAL_FACTOR):
     return gain * np.asarray(kp, dtype=float) ** 2 / factor
 
 
-def tune_pi_simc(model, scheme="none", *, horizon=None, kp_grid=None,
-                 factor=SIMC_INTEGRAL_FACTOR, max_overshoot=25.0, max_settling=None,
-                 noise_std=0.0, seeds=(0,), quantise=False, duration=paper.STEP_DURATION_S,
-                 setpoint=paper.STEP_SETPOINT_RAD):
+def tune_pi_simc(model: RobotModel, scheme: str = "none", *, horizon: int | None = None,
+                 kp_grid: ArrayLike | None = None, factor: float = SIMC_INTEGRAL_FACTOR,
+                 max_overshoot: float = 25.0, max_settling: float | None = None,
+                 noise_std: float = 0.0, seeds: Iterable[int] = (0,), quantise: bool = False,
+                 duration: float = paper.STEP_DURATION_S,
+                 setpoint: float = paper.STEP_SETPOINT_RAD) -> tuple[pd.Series, pd.DataFrame]:
     """Least-IAE search of ``Kp`` for a PI whose integral time follows the SIMC rule.
 
     The same admissibility as :func:`tune_pi` (stable linear loop; for every
@@ -264,15 +274,16 @@ def tune_pi_simc(model, scheme="none", *, horizon=None, kp_grid=None,
 
 
 
-def gain_margin_gains(model, gain_margin, *, factor=SIMC_INTEGRAL_FACTOR, extra_delay=1,
-                      horizon=None):
+def gain_margin_gains(model: RobotModel, gain_margin: float, *,
+                      factor: float = SIMC_INTEGRAL_FACTOR, extra_delay: int = 1,
+                      horizon: int | None = None) -> pd.DataFrame:
     """PI gains read off the paper's root loci: one gain margin for both loops.
 
     The paper chose its gains on two root loci of eq. (6): with the dead time
     (Fig. 6, ``z^-7``, limit 0.07) for the loop without compensation, and
     without it (Fig. 7, limit 0.44) for the loop whose dead time the predictor
     removes. This rule takes the same gain margin on each: ``Kp = Kc / (K g)``
-    with ``Kc`` the exact critical locus gain (:func:`paperlib.orientation.rootlocus.critical_gain`
+    with ``Kc`` the exact critical locus gain (:func:`paperlib.orientation.stability.critical_gain`
     of :func:`paperlib.orientation.rootlocus.monic_theta_tf`), ``K`` the channel gain and
     ``g`` the margin, and the SIMC integral of the same ``Kp``
     (:func:`simc_integral_gain` with :func:`integrating_gain`).

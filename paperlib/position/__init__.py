@@ -13,14 +13,12 @@ from .law import (
 )
 from .motion import heading_gaps, heading_step_gains, heading_step_motion
 from .runs import (
-    SCHEME_LABELS,
-    SCHEMES,
     PathRuns,
     cross_track,
     delay_sweep,
     follow_paths,
-    make_cases,
     overlap_report,
+    path_cases,
     path_metrics,
     prediction_error,
     swap_cases,
@@ -29,8 +27,6 @@ from .runs import (
 
 __all__ = [
     "PathRuns",
-    "SCHEMES",
-    "SCHEME_LABELS",
     "WaypointFollower",
     "WheelMap",
     "check_waypoints",
@@ -40,8 +36,8 @@ __all__ = [
     "heading_gaps",
     "heading_step_gains",
     "heading_step_motion",
-    "make_cases",
     "overlap_report",
+    "path_cases",
     "path_metrics",
     "polar_law",
     "prediction_error",

@@ -32,9 +32,12 @@ with an optional avoidance rule for several robots in one field
 (:func:`vortex_avoidance`).
 """
 
+from __future__ import annotations
+
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..model import PAPER_MODEL, RobotModel
 from ..robot import DEFAULT_PARAMS, RobotParams, quantise_command
@@ -43,12 +46,14 @@ __all__ = ["WaypointFollower", "WheelMap", "check_waypoints", "polar_law", "unic
            "vortex_avoidance", "wrap_angle"]
 
 
-def wrap_angle(angle):
+def wrap_angle(angle: ArrayLike) -> np.ndarray:
     """Angle(s) wrapped to ``[-pi, pi)`` [rad]."""
     return (np.asarray(angle, dtype=float) + np.pi) % (2 * np.pi) - np.pi
 
 
-def polar_law(position, theta, goal, k_rho, k_alpha, v_max, direction=None):
+def polar_law(position: ArrayLike, theta: ArrayLike, goal: ArrayLike, k_rho: float,
+              k_alpha: float, v_max: float, direction: ArrayLike | None = None
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The go-to-goal law of Aicardi et al. (1995) for ``n`` unicycles.
 
     Parameters
@@ -95,7 +100,8 @@ def polar_law(position, theta, goal, k_rho, k_alpha, v_max, direction=None):
     return v, omega, rho, alpha
 
 
-def unicycle_go_to(start, goal, k_rho, k_alpha, v_max, duration, dt=1e-3):
+def unicycle_go_to(start: ArrayLike, goal: ArrayLike, k_rho: float, k_alpha: float,
+                   v_max: float, duration: float, dt: float = 1e-3) -> dict[str, np.ndarray]:
     """The law on the ideal unicycle (no delay, no noise, no quantisation), integrated finely.
 
     The reference for the closed form: ``alpha(t) = alpha(0) exp(-k_alpha t)``.
@@ -162,7 +168,7 @@ class WheelMap:
         ``[[v per u1, v per u2], [omega per u1, omega per u2]]`` [px/s, rad/s per unit].
     """
 
-    def __init__(self, model=PAPER_MODEL, command_limit=15):
+    def __init__(self, model: RobotModel = PAPER_MODEL, command_limit: int = 15) -> None:
         if not isinstance(model, RobotModel):
             raise ValueError(f"model must be a RobotModel, got {type(model).__name__}.")
         if int(command_limit) != command_limit or command_limit < 1:
@@ -177,7 +183,7 @@ class WheelMap:
         self._levels = DEFAULT_PARAMS.with_changes(command_min=-self.command_limit,
                                                    command_max=self.command_limit)
 
-    def commands(self, v, omega):
+    def commands(self, v: ArrayLike, omega: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """Integer commands ``(u1, u2)`` for each ``(v, omega)``, saturated, turning first.
 
         The turning part alone is clipped to the limit; the forward part is
@@ -213,7 +219,8 @@ class WheelMap:
         return u[0], u[1]
 
 
-def check_waypoints(waypoints, params=DEFAULT_PARAMS, margin=None):
+def check_waypoints(waypoints: ArrayLike, params: RobotParams = DEFAULT_PARAMS,
+                    margin: float | None = None) -> np.ndarray:
     """Waypoints as an array, refused with a clear error if empty, not finite or off the field.
 
     Parameters
@@ -254,7 +261,9 @@ def check_waypoints(waypoints, params=DEFAULT_PARAMS, margin=None):
     return points
 
 
-def vortex_avoidance(position, goal_direction, others, influence, strength=1.0):
+def vortex_avoidance(position: ArrayLike, goal_direction: ArrayLike, others: ArrayLike,
+                     influence: ArrayLike, strength: float = 1.0
+                     ) -> tuple[np.ndarray, np.ndarray]:
     """Steering direction with a vortex repulsion from nearby robots (De Luca and Oriolo, 1994).
 
     The rotational ("vortex") potential field of A. De Luca and G. Oriolo,
@@ -361,10 +370,12 @@ class WaypointFollower:
         robots of its own field, so independent trials can share one batch.
     """
 
-    def __init__(self, waypoints, n=1, *, model=PAPER_MODEL, params=DEFAULT_PARAMS,
-                 k_rho=2.0, k_alpha=4.0, v_max=100.0, radius=15.0, stop_radius=None,
-                 command_limit=15, avoid=None, clearance=60.0, slow_zone=30.0,
-                 vortex_strength=2.0, fields=None):
+    def __init__(self, waypoints: ArrayLike, n: int = 1, *, model: RobotModel = PAPER_MODEL,
+                 params: RobotParams = DEFAULT_PARAMS, k_rho: float = 2.0, k_alpha: float = 4.0,
+                 v_max: float = 100.0, radius: float = 15.0, stop_radius: float | None = None,
+                 command_limit: int = 15, avoid: ArrayLike | None = None,
+                 clearance: float = 60.0, slow_zone: float = 30.0,
+                 vortex_strength: float = 2.0, fields: ArrayLike | None = None) -> None:
         points = np.asarray(waypoints, dtype=float)
         if int(n) != n or n < 1:
             raise ValueError(f"n must be a whole number of robots >= 1, got {n!r}.")
@@ -417,22 +428,22 @@ class WaypointFollower:
         self.wheels = WheelMap(model, command_limit)
         self.reset()
 
-    def isotropic(self, xy):
+    def isotropic(self, xy: ArrayLike) -> np.ndarray:
         """Image positions [px] to isotropic ones (y scaled to x pixels), shape ``(..., 2)``."""
         xy = np.asarray(xy, dtype=float)
         return np.stack([xy[..., 0], xy[..., 1] * self.aspect], axis=-1)
 
-    def reset(self):
+    def reset(self) -> None:
         """Every robot back to its first waypoint."""
         self.target = np.zeros(self.n, dtype=int)
         self.stopped = np.zeros(self.n, dtype=bool)
 
     @property
-    def done(self):
+    def done(self) -> np.ndarray:
         """True for the robots aiming at their last waypoint."""
         return self.target == self.paths.shape[1] - 1
 
-    def command(self, pose):
+    def command(self, pose: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """Wheel commands for the poses the controller is fed.
 
         Parameters

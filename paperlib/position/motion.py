@@ -14,21 +14,32 @@ The closed loops come from one call of the package's orientation-loop
 runner, in :func:`_orientation_loop` only.
 """
 
+from __future__ import annotations
+
+from collections.abc import Iterable
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from .. import paper
-from ..model import PAPER_MODEL
+from ..model import PAPER_MODEL, RobotModel
 from ..orientation.runners import closed_loop
 from ..orientation.tuning import SIMC_INTEGRAL_FACTOR, tune_pi_simc
-from ..prediction.observer import RecursivePredictor, predict_record
-from ..robot import DEFAULT_PARAMS, VirtualRobot, quantise_command
+from ..prediction import RecursivePredictor, predict_record
+from ..robot import DEFAULT_PARAMS, RobotParams, VirtualRobot, quantise_command
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 __all__ = ["heading_gaps", "heading_step_gains", "heading_step_motion"]
 
 
-def heading_step_gains(model=PAPER_MODEL, horizon=None, noise_std=None, seeds=range(1000, 1010),
-                       max_overshoot=25.0, max_settling=paper.STEP_DURATION_S / 2,
-                       factor=SIMC_INTEGRAL_FACTOR):
+def heading_step_gains(model: RobotModel = PAPER_MODEL, horizon: int | None = None,
+                       noise_std: float | None = None, seeds: Iterable[int] = range(1000, 1010),
+                       max_overshoot: float = 25.0,
+                       max_settling: float = paper.STEP_DURATION_S / 2,
+                       factor: float = SIMC_INTEGRAL_FACTOR
+                       ) -> dict[str, tuple[float, float]]:
     """PI gains of the heading step, without and with the predictor, by notebook 08's rule.
 
     The SIMC-line search of :func:`paperlib.orientation.tuning.tune_pi_simc` on the model
@@ -57,8 +68,10 @@ def _orientation_loop(robot, kp, ki, scheme, horizon, model, duration, seed):
                        seed=seed)
 
 
-def heading_step_motion(gains, seed=0, duration=4.0, params=DEFAULT_PARAMS, model=PAPER_MODEL,
-                        horizon=None):
+def heading_step_motion(gains: dict[str, tuple[float, float]], seed: int = 0,
+                        duration: float = 4.0,
+                        params: RobotParams = DEFAULT_PARAMS, model: RobotModel = PAPER_MODEL,
+                        horizon: int | None = None) -> dict[str, dict]:
     """The heading step on the robot, without and with the predictor, with every pose drawn.
 
     Parameters
@@ -130,7 +143,8 @@ def _best_shift(signal, reference, max_shift):
     return int(np.argmin(rms)) - max_shift
 
 
-def heading_gaps(motion, rest_from=1.5, max_shift=12):
+def heading_gaps(motion: dict[str, dict], rest_from: float = 1.5, max_shift: int = 12
+                 ) -> pd.DataFrame:
     """How far the camera's and the ghost's headings are from the robot's, per loop.
 
     Parameters

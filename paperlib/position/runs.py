@@ -3,10 +3,13 @@
 A *case* is one robot driven through the waypoints by a
 :class:`paperlib.position.WaypointFollower` fed by one of three schemes:
 
-* ``"camera"``: the raw, late camera measurement;
-* ``"eq5"``: the recursive d-step predictor of section 5 on all three
-  outputs (Fig. 8 with x, y and theta), :class:`paperlib.prediction.observer.RecursivePredictor`;
+* ``"none"``: the raw, late camera measurement;
+* ``"predictor"``: the recursive d-step predictor of section 5 on all three
+  outputs (Fig. 8 with x, y and theta), :class:`paperlib.prediction.RecursivePredictor`;
 * ``"observer"``: the observer-based predictor, :class:`paperlib.prediction.ObserverPredictor`.
+
+(:data:`paperlib.orientation.schemes.PATH_SCHEMES`, names and labels of the one vocabulary of
+:mod:`paperlib.orientation.schemes`.)
 
 All cases of a study run as one :class:`paperlib.robot.fleet.RobotFleet`, stepped in
 lockstep; each case has its camera seed and its dead time (``delay``
@@ -15,30 +18,29 @@ with the same ``field`` share one field and see each other (several robots);
 by default every case is alone in its own field.
 """
 
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
+from numpy.typing import ArrayLike
 
-from ..model import PAPER_MODEL
-from ..prediction.observer import (
+from .. import paper
+from ..model import PAPER_MODEL, RobotModel
+from ..orientation.schemes import PATH_SCHEMES
+from ..prediction import (
     ObserverPredictor,
     RecursivePredictor,
     camera_noise_std,
     predict_record,
 )
-from ..robot import DEFAULT_PARAMS, RobotFleet, footprints_overlap
+from ..robot import DEFAULT_PARAMS, RobotFleet, RobotParams, footprints_overlap
 from .law import WaypointFollower, wrap_angle
 
-__all__ = ["SCHEMES", "SCHEME_LABELS", "PathRuns", "cross_track", "delay_sweep", "follow_paths",
-           "make_cases", "overlap_report", "path_metrics", "prediction_error", "swap_cases",
-           "swap_waypoints"]
-
-#: What the position controller is fed, in the order the notebooks show them.
-SCHEMES = ("camera", "eq5", "observer")
-#: Readable names of the schemes.
-SCHEME_LABELS = {"camera": "camera (no compensation)", "eq5": "eq. (5) predictor",
-                 "observer": "observer predictor"}
+__all__ = ["PathRuns", "cross_track", "delay_sweep", "follow_paths", "overlap_report",
+           "path_cases", "path_metrics", "prediction_error", "swap_cases", "swap_waypoints"]
 
 
 @dataclass
@@ -81,7 +83,7 @@ class PathRuns:
     radius: float
     aspect: float
 
-    def to_pandas(self, case):
+    def to_pandas(self, case: int) -> pd.DataFrame:
         """One case as a DataFrame: the data schema plus ``*_fed`` and ``*_true`` columns.
 
         Parameters
@@ -100,7 +102,7 @@ class PathRuns:
         df.attrs.update(self.cases.iloc[case].to_dict())
         return df
 
-    def poses(self, case, model=PAPER_MODEL):
+    def poses(self, case: int, model: RobotModel = PAPER_MODEL) -> dict[str, object]:
         """One case's poses for drawing: ``scheme``, ``t`` and arrays ``(K, 3)``.
 
         ``true`` and ``measured`` as recorded; ``ghost`` the eq. (5) prediction
@@ -110,7 +112,7 @@ class PathRuns:
         """
         scheme = str(self.cases["scheme"].iloc[case])
         ghost = self.fed[:, case]
-        if scheme == "camera":
+        if scheme == "none":
             delay = int(self.cases["delay"].iloc[case])
             h = max(delay - 1, 1)
             record = self.to_pandas(case)[["t", "u1", "u2", "x", "y", "theta"]]
@@ -122,8 +124,21 @@ class PathRuns:
                     measured=self.measured[:, case], ghost=ghost)
 
 
-def make_cases(schemes=SCHEMES, delays=(8,), seeds=range(10)):
+def path_cases(schemes: Sequence[str] = PATH_SCHEMES, delays: Sequence[int] = (paper.DELAY,),
+               seeds: Iterable[int] = range(10)) -> pd.DataFrame:
     """Every combination of scheme, dead time and camera seed, one robot each.
+
+    The case table of the position runs (:func:`follow_paths`); the heading loops' case
+    table is :func:`paperlib.orientation.cases.make_cases`.
+
+    Parameters
+    ----------
+    schemes : sequence of str
+        Feeds of the controller, from :data:`~paperlib.orientation.schemes.PATH_SCHEMES`.
+    delays : sequence of int
+        Dead times [samples], each >= the robot's own (default the paper's 8).
+    seeds : iterable of int
+        Camera seeds.
 
     Returns
     -------
@@ -138,8 +153,10 @@ def make_cases(schemes=SCHEMES, delays=(8,), seeds=range(10)):
     return cases
 
 
-def follow_paths(waypoints, cases, start, *, duration=10.0, params=DEFAULT_PARAMS,
-                 model=PAPER_MODEL, process_std=None, **law):
+def follow_paths(waypoints: ArrayLike, cases: pd.DataFrame, start: ArrayLike, *,
+                 duration: float = 10.0, params: RobotParams = DEFAULT_PARAMS,
+                 model: RobotModel = PAPER_MODEL, process_std: dict[str, float] | None = None,
+                 **law: object) -> PathRuns:
     """Run every case's closed loop on the simulated robot, all in one batch.
 
     Parameters
@@ -147,8 +164,9 @@ def follow_paths(waypoints, cases, start, *, duration=10.0, params=DEFAULT_PARAM
     waypoints : array_like
         Shape ``(w, 2)`` for all cases, or ``(n, w, 2)`` [px].
     cases : pandas.DataFrame
-        Columns ``scheme`` (one of :data:`SCHEMES`), ``delay`` [samples, >= the
-        robot's own, ``model.delay``], ``seed`` and ``field`` (see :func:`make_cases`).
+        Columns ``scheme`` (one of :data:`~paperlib.orientation.schemes.PATH_SCHEMES`),
+        ``delay`` [samples, >= the robot's own, ``model.delay``], ``seed`` and ``field``
+        (see :func:`path_cases`).
     start : array_like
         Initial poses, shape ``(3,)`` or ``(n, 3)``: ``x, y`` [px], ``theta`` [rad].
     duration : float
@@ -160,7 +178,7 @@ def follow_paths(waypoints, cases, start, *, duration=10.0, params=DEFAULT_PARAM
         ``delay`` d uses it with its delay set to d.
     process_std : dict, optional
         Model error of each line for the observer (default: equal to the
-        camera's error, :func:`paperlib.prediction.observer.camera_noise_std`).
+        camera's error, :func:`paperlib.prediction.camera_noise_std`).
     **law
         Keyword arguments of :class:`paperlib.position.WaypointFollower`
         (``k_rho``, ``k_alpha``, ``v_max``, ``radius``, ``command_limit``, ``avoid``).
@@ -183,11 +201,11 @@ def follow_paths(waypoints, cases, start, *, duration=10.0, params=DEFAULT_PARAM
                                 fields=cases["field"].to_numpy(), **law)
     fleet = RobotFleet(n, params, seeds=cases["seed"].tolist(),
                        extra_delay=(cases["delay"] - model.delay).to_numpy())
-    predicted = np.flatnonzero(cases["scheme"].to_numpy() != "camera")
+    predicted = np.flatnonzero(cases["scheme"].to_numpy() != "none")
     predictor = None
     if predicted.size:
         # one predictor for every compensated case: the eq. (5) ones are the observer's
-        # special case with the gain [1, 0] (see paperlib.prediction.observer)
+        # special case with the gain [1, 0] (see paperlib.prediction.kalman)
         chosen = cases.iloc[predicted]
         predictor = ObserverPredictor(model, predicted.size, delay=chosen["delay"].to_numpy(),
                                       measurement_std=camera_noise_std(params),
@@ -224,13 +242,13 @@ def follow_paths(waypoints, cases, start, *, duration=10.0, params=DEFAULT_PARAM
 def _check_cases(cases, model):
     if not isinstance(cases, pd.DataFrame) or not {"scheme", "delay", "seed"} <= set(cases):
         raise ValueError("cases must be a DataFrame with columns scheme, delay, seed (and "
-                         "optionally field); build it with make_cases().")
+                         "optionally field); build it with path_cases().")
     if len(cases) == 0:
         raise ValueError("cases is empty; give at least one case.")
     cases = cases.copy()
-    bad = sorted(set(cases["scheme"]) - set(SCHEMES))
+    bad = sorted(set(cases["scheme"]) - set(PATH_SCHEMES))
     if bad:
-        raise ValueError(f"unknown scheme(s) {bad}; use {list(SCHEMES)}.")
+        raise ValueError(f"unknown scheme(s) {bad}; use {list(PATH_SCHEMES)}.")
     delay = cases["delay"].to_numpy()
     if (delay != np.round(delay)).any() or (delay < model.delay).any():
         raise ValueError(f"delay must be a whole number of samples >= the robot's own dead time "
@@ -246,7 +264,7 @@ def _polyline(start, path):
     return np.vstack([start[:2], path])
 
 
-def cross_track(points, vertices):
+def cross_track(points: ArrayLike, vertices: ArrayLike) -> np.ndarray:
     """Distance from each point to a polyline (the nearest of its segments).
 
     Parameters
@@ -271,7 +289,7 @@ def cross_track(points, vertices):
     return np.sqrt(((p - nearest) ** 2).sum(-1)).min(axis=1)
 
 
-def path_metrics(runs, reach_radius=None):
+def path_metrics(runs: PathRuns, reach_radius: float | None = None) -> pd.DataFrame:
     """Cross-track error, time to each waypoint, overshoot and effort of every case.
 
     All measured on the robot's *actual* pose, in isotropic pixels (y scaled
@@ -367,12 +385,12 @@ def path_metrics(runs, reach_radius=None):
     return pd.DataFrame(rows)
 
 
-def prediction_error(runs):
+def prediction_error(runs: PathRuns) -> pd.Series:
     """How far the pose the controller acted on was from what the camera later showed.
 
     For a case with dead time ``d`` the fed pose at sample ``k`` stands for
     the measurement ``h = d - 1`` samples later (the predictor's horizon); for
-    the camera scheme it is the measurement itself, ``h`` samples old by then.
+    the ``"none"`` scheme it is the measurement itself, ``h`` samples old by then.
 
     Returns
     -------
@@ -396,9 +414,13 @@ def _corner_turns(start, vertices):
     return float(turns.sum())
 
 
-def delay_sweep(waypoints, start, *, schemes=SCHEMES, delays=(8, 12, 16), seeds=range(10),
-                duration=10.0, params=DEFAULT_PARAMS, model=PAPER_MODEL, process_std=None,
-                reach_radius=None, **law):
+def delay_sweep(waypoints: ArrayLike, start: ArrayLike, *, schemes: Sequence[str] = PATH_SCHEMES,
+                delays: Sequence[int] = (paper.DELAY, paper.DELAY + 4, paper.DELAY + 8),
+                seeds: Iterable[int] = range(10),
+                duration: float = 10.0, params: RobotParams = DEFAULT_PARAMS,
+                model: RobotModel = PAPER_MODEL, process_std: dict[str, float] | None = None,
+                reach_radius: float | None = None,
+                **law: object) -> tuple[pd.DataFrame, PathRuns]:
     """The what-if of the dead time: every scheme at every delay over every seed, one batch.
 
     Returns
@@ -407,14 +429,15 @@ def delay_sweep(waypoints, start, *, schemes=SCHEMES, delays=(8, 12, 16), seeds=
         :func:`path_metrics` of every case.
     runs : PathRuns
     """
-    cases = make_cases(schemes, delays, seeds)
+    cases = path_cases(schemes, delays, seeds)
     runs = follow_paths(waypoints, cases, start, duration=duration, params=params, model=model,
                         process_std=process_std, **law)
     return path_metrics(runs, reach_radius), runs
 
 
 # ----------------------------------------------------------------------- several robots
-def swap_waypoints(centre, radius, n=3, angle=np.pi / 2):
+def swap_waypoints(centre: tuple[float, float], radius: float, n: int = 3,
+                   angle: float = np.pi / 2) -> tuple[np.ndarray, np.ndarray]:
     """Start and goal poses of ``n`` robots that swap to the opposite points of a circle.
 
     Parameters
@@ -445,7 +468,9 @@ def swap_waypoints(centre, radius, n=3, angle=np.pi / 2):
     return start, goals
 
 
-def swap_cases(schemes=("camera", "eq5"), delays=(8,), seeds=(0,), robots=3):
+def swap_cases(schemes: Sequence[str] = ("none", "predictor"),
+               delays: Sequence[int] = (paper.DELAY,), seeds: Iterable[int] = (0,),
+               robots: int = 3) -> pd.DataFrame:
     """Cases of the swap: ``robots`` robots per field, one field per scheme, delay and seed.
 
     Returns
@@ -464,7 +489,7 @@ def swap_cases(schemes=("camera", "eq5"), delays=(8,), seeds=(0,), robots=3):
     return pd.DataFrame(rows, columns=["scheme", "delay", "seed", "field", "robot"])
 
 
-def overlap_report(runs, params=DEFAULT_PARAMS):
+def overlap_report(runs: PathRuns, params: RobotParams = DEFAULT_PARAMS) -> pd.DataFrame:
     """For each field of a multi-robot run: the closest approach and whether footprints overlapped.
 
     Returns

@@ -3,7 +3,7 @@ and the fleet twin that steps many robots at once (a copy of the same physics,
 kept side by side for speed).
 """
 
-from .fleet import RobotFleet, footprint_corners, footprints_overlap, pairwise_clearance
+from .fleet import RobotFleet, footprint_corners, footprints_overlap
 from .params import DEFAULT_PARAMS, RobotParams, quantise_command
 from .virtual import POSE, VirtualRobot, set_step_constants
 
@@ -15,7 +15,6 @@ __all__ = [
     "VirtualRobot",
     "footprint_corners",
     "footprints_overlap",
-    "pairwise_clearance",
     "quantise_command",
     "set_step_constants",
 ]

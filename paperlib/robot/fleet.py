@@ -28,15 +28,23 @@ operation as in ``VirtualRobot._integrate``; ``tests/test_fleet.py`` checks
 that a fleet reproduces the single robot, measurement for measurement.
 """
 
+from __future__ import annotations
+
 import math
 from collections import deque
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .params import DEFAULT_PARAMS, RobotParams
 from .virtual import set_step_constants
 
-__all__ = ["RobotFleet", "footprint_corners", "footprints_overlap", "pairwise_clearance"]
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from numpy.typing import ArrayLike
+
+__all__ = ["RobotFleet", "footprint_corners", "footprints_overlap"]
 
 #: Frames of camera noise drawn per refill of each robot's buffer.
 _NOISE_BLOCK = 512
@@ -77,7 +85,9 @@ class RobotFleet:
     >>> m1 = fleet.step_values([10, 10, 0], [10, -10, 0])   # shape (3, 3): x, y, theta
     """
 
-    def __init__(self, n, params=None, seeds=None, extra_delay=None):
+    def __init__(self, n: int, params: RobotParams | None = None,
+                 seeds: Sequence[int] | None = None,
+                 extra_delay: Sequence[int] | None = None) -> None:
         if int(n) != n or n < 1:
             raise ValueError(f"n must be a whole number of robots >= 1, got {n!r}.")
         self.n = int(n)
@@ -116,7 +126,7 @@ class RobotFleet:
     # -- public interface -----------------------------------------------------------------
     _walls_far = False
 
-    def reset(self, initial=None):
+    def reset(self, initial: ArrayLike | None = None) -> np.ndarray:
         """Put every robot at rest at its initial pose and restart the camera noise.
 
         Parameters
@@ -176,7 +186,8 @@ class RobotFleet:
         self._measurement = self._receive()
         return self._measurement.copy()
 
-    def step_values(self, u1, u2, torque=0.0):
+    def step_values(self, u1: ArrayLike, u2: ArrayLike,
+                    torque: ArrayLike = 0.0) -> np.ndarray:
         """Send one command pair to every robot, simulate one control period.
 
         Parameters
@@ -232,7 +243,7 @@ class RobotFleet:
         self._measurement = self._receive()
         return self._measurement.copy()
 
-    def true_values(self):
+    def true_values(self) -> np.ndarray:
         """Actual poses now, without camera delay or noise: ``(n, 3)``, ``x, y`` [px], ``theta``."""
         p = self.params
         return np.column_stack([self._X * p.px_per_m_x, self._Y * p.px_per_m_y, self._theta])
@@ -382,7 +393,7 @@ def _first_order(x, force, coulomb, damping, decay, one_minus_decay, coulomb_ful
 
 
 # ------------------------------------------------------------------ footprints in the image
-def footprint_corners(poses, params=DEFAULT_PARAMS):
+def footprint_corners(poses: ArrayLike, params: RobotParams = DEFAULT_PARAMS) -> np.ndarray:
     """Corners of each robot's square footprint, in metres (image axes, y down).
 
     Parameters
@@ -407,7 +418,8 @@ def footprint_corners(poses, params=DEFAULT_PARAMS):
     return centre[..., None, :] + np.stack([dx, dy], -1)
 
 
-def footprints_overlap(pose_a, pose_b, params=DEFAULT_PARAMS):
+def footprints_overlap(pose_a: ArrayLike, pose_b: ArrayLike,
+                       params: RobotParams = DEFAULT_PARAMS) -> np.ndarray:
     """Whether two robots' square footprints overlap (separating-axis test), per sample.
 
     Parameters
@@ -433,23 +445,3 @@ def footprints_overlap(pose_a, pose_b, params=DEFAULT_PARAMS):
             pb = np.einsum("...kj,...j->...k", b, axis)
             separated |= (pa.max(-1) < pb.min(-1)) | (pb.max(-1) < pa.min(-1))
     return ~separated
-
-
-def pairwise_clearance(poses, params=DEFAULT_PARAMS):
-    """Distance between the centres of every pair of robots, in metres.
-
-    Parameters
-    ----------
-    poses : array_like
-        Shape ``(samples, n, 3)``: ``x, y`` [px], ``theta`` [rad].
-
-    Returns
-    -------
-    dict of (int, int) to numpy.ndarray
-        ``(i, j) -> distance [m]`` per sample, ``i < j``.
-    """
-    poses = np.asarray(poses, dtype=float)
-    xy = np.stack([poses[..., 0] / params.px_per_m_x, poses[..., 1] / params.px_per_m_y], -1)
-    n = poses.shape[1]
-    return {(i, j): np.hypot(*(xy[:, i] - xy[:, j]).T)
-            for i in range(n) for j in range(i + 1, n)}

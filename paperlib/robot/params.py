@@ -8,12 +8,20 @@ calibration). :func:`quantise_command` is the radio link's rounding of a
 command to the robot's integer levels.
 """
 
+from __future__ import annotations
+
 import math
 from dataclasses import asdict, dataclass, fields, replace
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .. import paper
+
+if TYPE_CHECKING:
+    from collections.abc import Mapping
+
+    from numpy.typing import ArrayLike
 
 __all__ = ["DEFAULT_PARAMS", "RobotParams", "quantise_command"]
 
@@ -118,7 +126,7 @@ class RobotParams:
     command_min: int = paper.COMMAND_MIN   # command units
     command_max: int = paper.COMMAND_MAX   # command units
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         positive = ("mass", "inertia", "wheel_base", "wheel_radius", "size",
                     "servo_speed_per_unit", "servo_gain_right", "servo_gain_left",
                     "servo_time_constant", "motor_damping", "integration_step", "frame_rate",
@@ -157,7 +165,7 @@ class RobotParams:
             raise ValueError("the field is too small for the robot; enlarge field_width_px and "
                              "field_height_px or shrink size.")
 
-    def _ticks(self, seconds, name):
+    def _ticks(self, seconds: float, name: str) -> int:
         """``seconds`` as a whole number of integration steps (ValueError otherwise)."""
         ticks = seconds / self.integration_step
         if abs(ticks - round(ticks)) > 1e-6:
@@ -166,12 +174,12 @@ class RobotParams:
         return int(round(ticks))
 
     @property
-    def field_px(self):
+    def field_px(self) -> tuple[float, float]:
         """Field size ``(width, height)`` [px]."""
         return (self.field_width_px, self.field_height_px)
 
     @property
-    def nominal_dead_time(self):
+    def nominal_dead_time(self) -> float:
         """Sum of the lags between a command and its first visible effect [s].
 
         Camera latency + network + transmitter + servo time constant + the mean
@@ -181,24 +189,24 @@ class RobotParams:
                 + self.servo_time_constant + 0.5 / self.frame_rate)
 
     @property
-    def linear_time_constant(self):
+    def linear_time_constant(self) -> float:
         """Time constant of the forward speed, ``m / (2 c_m + c_v)`` [s]."""
         return self.mass / (2 * self.motor_damping + self.viscous_friction)
 
     @property
-    def yaw_time_constant(self):
+    def yaw_time_constant(self) -> float:
         """Time constant of the yaw rate, ``J / (c_m L^2 / 2 + c_w)`` [s]."""
         return self.inertia / (self.motor_damping * self.wheel_base ** 2 / 2
                                + self.angular_viscous_friction)
 
     @property
-    def stall_force(self):
+    def stall_force(self) -> float:
         """Force of one wheel held still at the top command [N] (times the wheel radius
         it is the servo's stall torque; the paper's servo gives 0.186 kgf cm = 0.018 N m)."""
         return self.motor_damping * self.wheel_radius * self.servo_speed_per_unit \
             * self.command_max
 
-    def steady_speed_px(self, command=1.0):
+    def steady_speed_px(self, command: float = 1.0) -> float:
         """Steady straight-line speed [px/s along x] for ``u1 = u2 = command``.
 
         Ignores the servo gain mismatch (the average servo is used).
@@ -220,12 +228,12 @@ class RobotParams:
         v = math.copysign(v, command)
         return v * self.px_per_m_x
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         """The parameters as a plain dict (for JSON sidecars)."""
         return asdict(self)
 
     @classmethod
-    def from_dict(cls, values):
+    def from_dict(cls, values: Mapping[str, Any]) -> RobotParams:
         """Build from a dict such as :meth:`to_dict` returns (unknown keys raise ValueError)."""
         names = {f.name for f in fields(cls)}
         unknown = set(values) - names
@@ -234,7 +242,7 @@ class RobotParams:
                              f"{sorted(names)}.")
         return cls(**values)
 
-    def with_changes(self, **changes):
+    def with_changes(self, **changes: Any) -> RobotParams:
         """A copy with some fields changed (``dataclasses.replace``)."""
         return replace(self, **changes)
 
@@ -243,7 +251,8 @@ class RobotParams:
 DEFAULT_PARAMS = RobotParams()
 
 
-def quantise_command(u, params=DEFAULT_PARAMS):
+def quantise_command(u: ArrayLike,
+                     params: RobotParams = DEFAULT_PARAMS) -> float | np.ndarray:
     """Commands as the transmitter sends them: nearest integer, saturated.
 
     Parameters

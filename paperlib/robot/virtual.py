@@ -58,14 +58,24 @@ perfect camera) and plain least squares at 0.47 (biased by the camera noise);
 see ``ERRATA.md`` and notebooks 03-04.
 """
 
+from __future__ import annotations
+
 import math
 from collections import deque
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
 
 from ..datasets.schema import COLUMNS
 from .params import DEFAULT_PARAMS, RobotParams, quantise_command
+
+if TYPE_CHECKING:
+    from collections.abc import Mapping
+
+    from numpy.typing import ArrayLike
+
+    from .fleet import RobotFleet
 
 __all__ = ["POSE", "VirtualRobot", "set_step_constants"]
 
@@ -78,13 +88,20 @@ def _wrap(angle):
     return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
-def set_step_constants(sim, p):
+def set_step_constants(sim: VirtualRobot | RobotFleet, p: RobotParams) -> None:
     """Set the time grid and the exact per-step decay factors of ``p`` on a simulator ``sim``.
 
     One place for the constants that :class:`VirtualRobot` and
     :class:`paperlib.robot.fleet.RobotFleet` step with (ticks of the control period,
     camera frames and latencies; decay factors of the servo, the linear and
     the yaw velocity; the field in metres), so the two stay bit for bit alike.
+
+    Parameters
+    ----------
+    sim : VirtualRobot or RobotFleet
+        The simulator; its private step constants are set in place.
+    p : RobotParams
+        The build whose integration step [s], latencies [s] and decay factors are used.
     """
     h = p.integration_step
     sim._h = h
@@ -137,7 +154,7 @@ class VirtualRobot:
     >>> data = robot.run([10] * 100, [10] * 100)
     """
 
-    def __init__(self, params=None, seed=0):
+    def __init__(self, params: RobotParams | None = None, seed: int = 0) -> None:
         if params is None:
             params = DEFAULT_PARAMS
         if not isinstance(params, RobotParams):
@@ -155,7 +172,8 @@ class VirtualRobot:
         set_step_constants(self, self.params)
 
     # -- public interface -----------------------------------------------------------------
-    def reset(self, initial=None, seed=None):
+    def reset(self, initial: Mapping[str, float] | None = None,
+              seed: int | None = None) -> pd.Series:
         """Put the robot at rest at ``initial`` and restart the camera noise.
 
         Parameters
@@ -218,7 +236,7 @@ class VirtualRobot:
         self._measurement = self._receive()
         return pd.Series(self._measurement, index=list(POSE), dtype=float)
 
-    def step(self, u1, u2, torque=0.0):
+    def step(self, u1: float, u2: float, torque: float = 0.0) -> pd.Series:
         """Send one command pair, simulate one control period, return the new measurement.
 
         Parameters
@@ -243,7 +261,8 @@ class VirtualRobot:
         """
         return pd.Series(self.step_values(u1, u2, torque), index=list(POSE), dtype=float)
 
-    def step_values(self, u1, u2, torque=0.0):
+    def step_values(self, u1: float, u2: float,
+                    torque: float = 0.0) -> tuple[float, float, float]:
         """:meth:`step` returning a plain tuple ``(x, y, theta)`` instead of a Series.
 
         The same simulation; for loops that call it thousands of times (a
@@ -252,7 +271,8 @@ class VirtualRobot:
         """
         return self._step(u1, u2, torque)
 
-    def run(self, u1, u2, initial=None, seed=None):
+    def run(self, u1: ArrayLike, u2: ArrayLike, initial: Mapping[str, float] | None = None,
+            seed: int | None = None) -> pd.DataFrame:
         """Open-loop experiment: :meth:`reset`, then :meth:`step` for every sample.
 
         Parameters
@@ -288,11 +308,11 @@ class VirtualRobot:
         data = np.column_stack([np.arange(n) * self.dt, u1, u2, pose])
         return pd.DataFrame(data, columns=list(COLUMNS))
 
-    def true_pose(self):
+    def true_pose(self) -> pd.Series:
         """The robot's actual pose now, without camera delay or noise: ``x, y`` [px], ``theta``."""
         return pd.Series(self.true_values(), index=list(POSE), dtype=float)
 
-    def true_values(self):
+    def true_values(self) -> tuple[float, float, float]:
         """:meth:`true_pose` as a plain tuple ``(x, y, theta)`` [px, px, rad]."""
         p = self.params
         return (self._X * p.px_per_m_x, self._Y * p.px_per_m_y, self._theta)

@@ -1,48 +1,62 @@
 """Studies on the simulated robot and sweeps of the linear model, one module per idea,
 by section of the paper.
 
+Every study starts from the records of :mod:`.records` (the PRBS run seen by a
+perfect camera and through the robot's camera, the step of Fig. 4, the wall-free
+trick and the starting pose, records of eq. (4) with coloured noise).
+
 Section 3 (identification): :mod:`.identification` (the dead time against the
 camera noise, closed- against open-loop data, coefficient tables),
 :mod:`.sampling_time` (the rule of ref. [10] on fast-sampled records),
-:mod:`.camera_noise` (the perfect-camera record and the Monte Carlo of the
-estimators), :mod:`.robot_effects` (PRBS amplitude, walls, input lag) and
+:mod:`.monte_carlo` (the estimators the studies compare and their Monte Carlo, on
+camera records of the robot or on coloured-noise records of eq. 4),
+:mod:`.robot_effects` (PRBS amplitude, walls, input lag) and
 :mod:`.stored` (the tables of the long studies in ``data/studies/``,
 ``python -m paperlib.studies [--check]``).
 
-Section 6 (control): :mod:`.robot_trials` (orientation steps of the PI loops on the
+Section 6 (control): :mod:`.robot_loops` (orientation steps of the PI loops on the
 VirtualRobot) and :mod:`.compensation` (their metrics, Fig. 10).
 
 Beyond the paper: :mod:`.tuned_trials` (any controller model tuned by one rule and
 run on the VirtualRobot) and :mod:`.whatif` (sweeps of the linear model: stability
-maps, delay mismatch, estimator bias).
+maps, delay mismatch, prediction noise).
 """
 
-from .camera_noise import (
-    FINE_SCALE,
-    STUDY_ESTIMATORS,
-    MonteCarlo,
-    camera_view,
-    derived_numbers,
-    estimator_monte_carlo,
-    noise_free_record,
-)
 from .compensation import compensator_parting, fig10_summary, trial_metrics
 from .identification import (
-    ESTIMATORS,
-    WALL_FREE_SCALE,
     add_position_noise,
     calibration_check,
     compare_coefficients,
     delay_noise_summary,
     delay_vs_noise,
     disturbance_torque,
-    excitation_study,
-    excitation_summary,
     heading_loop,
     open_closed_loop_study,
-    prbs_run,
     speed_gain,
     turn_gain,
+)
+from .monte_carlo import (
+    ESTIMATORS,
+    MonteCarlo,
+    bias_summary,
+    camera_records,
+    check_methods,
+    coloured_records,
+    derived_numbers,
+    estimator_monte_carlo,
+)
+from .records import (
+    FINE_SCALE,
+    WALL_FREE_SCALE,
+    camera_view,
+    field_offset,
+    noise_free_record,
+    perfect_camera,
+    simulate_coloured,
+    start_pose,
+    step_record,
+    study_params,
+    wall_free,
 )
 from .robot_effects import (
     LAG_VARIANTS,
@@ -75,12 +89,9 @@ from .tuned_trials import (
     with_theta_sum,
 )
 from .whatif import (
-    bias_summary,
     delay_mismatch,
-    estimator_bias,
     loop_response_and_poles,
     prediction_noise_gain,
-    simulate_coloured,
     stability_map,
     what_if_summary,
 )
@@ -93,7 +104,6 @@ __all__ = [
     "MonteCarlo",
     "ROBOT_RULE",
     "STUDIES",
-    "STUDY_ESTIMATORS",
     "SUMMARY_METRICS",
     "WALL_FREE_SCALE",
     "add_position_noise",
@@ -101,8 +111,11 @@ __all__ = [
     "best_settling",
     "bias_summary",
     "calibration_check",
+    "camera_records",
     "camera_view",
+    "check_methods",
     "check_studies",
+    "coloured_records",
     "compare_coefficients",
     "compensator_parting",
     "considerations_summary",
@@ -111,11 +124,9 @@ __all__ = [
     "delay_vs_noise",
     "derived_numbers",
     "disturbance_torque",
-    "estimator_bias",
     "estimator_monte_carlo",
-    "excitation_study",
-    "excitation_summary",
     "fast_sampled_record",
+    "field_offset",
     "fig10_summary",
     "format_summary",
     "heading_loop",
@@ -127,7 +138,7 @@ __all__ = [
     "model_ratios",
     "noise_free_record",
     "open_closed_loop_study",
-    "prbs_run",
+    "perfect_camera",
     "prediction_noise_gain",
     "robot_gain_sweep",
     "robot_trials",
@@ -138,12 +149,16 @@ __all__ = [
     "simulate_coloured",
     "speed_gain",
     "stability_map",
+    "start_pose",
+    "step_record",
     "stored_or_run",
+    "study_params",
     "trial_metrics",
     "trial_summary",
     "tune_and_trial",
     "tune_schemes",
     "turn_gain",
+    "wall_free",
     "walls_study",
     "what_if_summary",
     "with_theta_sum",

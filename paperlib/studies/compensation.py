@@ -7,10 +7,13 @@
 and the Smith predictor are one loop until something the model does not know acts.
 """
 
+from collections.abc import Mapping
+
 import numpy as np
 import pandas as pd
 
 from .. import paper
+from ..model import RobotModel
 from ..orientation.cases import OPTIONAL_COLUMNS, cases_for_gains
 from ..orientation.metrics import (
     command_variance,
@@ -23,8 +26,9 @@ from ..orientation.runners import simulate_cases
 __all__ = ["compensator_parting", "fig10_summary", "trial_metrics"]
 
 
-def trial_metrics(runs, *, band=0.05, steady_start=None, variance_start=None,
-                  column="theta_true"):
+def trial_metrics(runs: Mapping[tuple[str, int], pd.DataFrame], *, band: float = 0.05,
+                  steady_start: float | None = None, variance_start: float | None = None,
+                  column: str = "theta_true") -> pd.DataFrame:
     """Every step metric of robot runs, with the settling band as an argument.
 
     Parameters
@@ -90,7 +94,9 @@ def trial_metrics(runs, *, band=0.05, steady_start=None, variance_start=None,
     return pd.concat(tables, ignore_index=True).assign(band=float(band))
 
 
-def compensator_parting(model, gains, variants, *, duration=paper.STEP_DURATION_S):
+def compensator_parting(model: RobotModel, gains: pd.DataFrame,
+                        variants: Mapping[str, Mapping[str, object]], *,
+                        duration: float = paper.STEP_DURATION_S) -> pd.DataFrame:
     """Where the predictor and the Smith predictor loops part, with one common PI, on the model.
 
     With the same PI on an exact, noise-free model the two compensated loops
@@ -138,7 +144,8 @@ def compensator_parting(model, gains, variants, *, duration=paper.STEP_DURATION_
                                         "identical": bool})
 
 
-def fig10_summary(paper_medians, fair_medians, *, band, bound_ratio, linear_ratio):
+def fig10_summary(paper_medians: pd.DataFrame, fair_medians: pd.DataFrame, *, band: float,
+                  bound_ratio: float, linear_ratio: float) -> pd.DataFrame:
     """The numbers of the two Fig. 10 comparisons that go into the paper-vs-ours table.
 
     Parameters

@@ -3,53 +3,43 @@
 Each function runs a small, seeded study on :class:`paperlib.robot.VirtualRobot`
 and returns a tidy table; notebooks 02 and 05 print and plot them (the sampling-time
 rule is in :mod:`paperlib.studies.sampling_time`, the camera-noise studies in
-:mod:`~paperlib.studies.camera_noise` and :mod:`~paperlib.studies.robot_effects`).
+:mod:`~paperlib.studies.monte_carlo` and :mod:`~paperlib.studies.robot_effects`,
+the records they all start from in :mod:`~paperlib.studies.records`).
 
 * :func:`delay_vs_noise` - the dead time read off simulated step responses
   at several camera noise levels (Fig. 4).
 * :func:`open_closed_loop_study` - consideration 1 of section 3.1: the bias
   of estimates from closed-loop data.
-* :func:`excitation_study` - considerations 2 and 3: the amplitude of the PRBS
-  against the unmodelled nonlinearity and against the collisions with the walls.
+
+Considerations 2 and 3 (PRBS amplitude, walls) are
+:func:`paperlib.studies.robot_effects.amplitude_study` and
+:func:`~paperlib.studies.robot_effects.walls_study`.
 
 The robot simulates one run at a time (a hybrid, event-driven simulation), so
 every study loops over independent runs; each fit is vectorised.
 """
 
+from collections.abc import Iterable, Mapping, Sequence
+
 import numpy as np
 import pandas as pd
 
-from .. import paper
-from ..datasets.records import prbs_identification, step_response
+from .. import lazy, paper
 from ..datasets.schema import COLUMNS, check_positive, check_seeds
-from ..identify import estimate_delay, fit_els, fit_ls
+from ..identify import estimate_delay
 from ..model import OUTPUTS, RobotModel
-from ..robot import DEFAULT_PARAMS, RobotParams, VirtualRobot
+from ..robot import RobotParams, VirtualRobot
 from ..signals import prbs
+from .monte_carlo import ESTIMATORS, check_methods
+from .records import step_record, study_params
 
-__all__ = ["ESTIMATORS", "WALL_FREE_SCALE", "calibration_check", "add_position_noise",
-           "compare_coefficients", "delay_noise_summary", "delay_vs_noise", "disturbance_torque",
-           "excitation_study", "excitation_summary", "heading_loop", "open_closed_loop_study",
-           "prbs_run", "speed_gain", "turn_gain"]
-
-#: Estimators compared by the studies.
-ESTIMATORS = {"ls": fit_ls, "els": fit_els}
-#: Field enlargement that keeps a robot inside the walls for the studies' records.
-WALL_FREE_SCALE = 21
-
-
-def _params(params):
-    params = DEFAULT_PARAMS if params is None else params
-    if not isinstance(params, RobotParams):
-        raise ValueError(f"params must be a RobotParams, got {type(params).__name__}; use "
-                         "paperlib.robot.DEFAULT_PARAMS.with_changes(...).")
-    return params
-
-
+__all__ = ["add_position_noise", "calibration_check", "compare_coefficients",
+           "delay_noise_summary", "delay_vs_noise", "disturbance_torque", "heading_loop",
+           "open_closed_loop_study", "speed_gain", "turn_gain"]
 
 
 # ------------------------------------------------------------------------ measurement noise
-def add_position_noise(data, noise_std, seed=0):
+def add_position_noise(data: pd.DataFrame, noise_std: float, seed: int = 0) -> pd.DataFrame:
     """A copy of a record with Gaussian noise added to the measured positions.
 
     Parameters
@@ -79,14 +69,15 @@ def add_position_noise(data, noise_std, seed=0):
 
 
 # ------------------------------------------------------------------------------ dead time
-def delay_vs_noise(noise_levels=(0.35, 1.0, 2.0, 4.0), seeds=range(10), params=None,
-                   dt=paper.DT, **step_args):
+def delay_vs_noise(noise_levels: Iterable[float] = (0.35, 1.0, 2.0, 4.0),
+                   seeds: Iterable[int] = range(10), params: RobotParams | None = None,
+                   dt: float = paper.DT, **step_args) -> pd.DataFrame:
     """Dead time estimated from simulated step responses at several camera noise levels.
 
-    For each camera position noise and seed, :func:`paperlib.datasets.step_response`
-    is run on the robot with ``position_noise_px`` set to that level (the
-    heading noise is kept), and :func:`paperlib.identify.estimate_delay` reads
-    the dead time off ``x, y, theta``.
+    For each camera position noise and seed, the step of Fig. 4
+    (:func:`~paperlib.studies.records.step_record`) is run on the robot with
+    ``position_noise_px`` set to that level (the heading noise is kept), and
+    :func:`paperlib.identify.estimate_delay` reads the dead time off ``x, y, theta``.
 
     Parameters
     ----------
@@ -108,22 +99,19 @@ def delay_vs_noise(noise_levels=(0.35, 1.0, 2.0, 4.0), seeds=range(10), params=N
         One row per run: ``noise_px``, ``seed``, ``dead_time_s`` and
         ``delay`` (``round(dead_time / dt)``, samples).
     """
-    params = _params(params)
+    params = study_params(params)
     seeds = check_seeds(seeds)
     dt = check_positive(dt, "dt", "seconds")
     rows = []
     for level in noise_levels:
-        if not (np.isfinite(level) and level >= 0):
-            raise ValueError(f"noise levels must be >= 0 px, got {level!r}.")
-        noisy = params.with_changes(position_noise_px=float(level))
         for seed in seeds:
-            data = step_response(noisy, seed=seed, **step_args)
+            data = step_record(params, seed, level, **step_args)
             dead = estimate_delay(data["t"], data[["u1", "u2"]], data[list(OUTPUTS)])
             rows.append((float(level), seed, dead, int(round(dead / dt))))
     return pd.DataFrame(rows, columns=["noise_px", "seed", "dead_time_s", "delay"])
 
 
-def delay_noise_summary(table, delay=paper.DELAY):
+def delay_noise_summary(table: pd.DataFrame, delay: int = paper.DELAY) -> pd.DataFrame:
     """Summary per noise level of :func:`delay_vs_noise`.
 
     Parameters
@@ -150,7 +138,7 @@ def delay_noise_summary(table, delay=paper.DELAY):
 
 
 # ---------------------------------------------------------------------- closed vs open loop
-def disturbance_torque(n, std, pole, seed):
+def disturbance_torque(n: int, std: float, pole: float, seed: int) -> np.ndarray:
     """A slowly varying disturbance torque: first-order filtered Gaussian noise.
 
     Parameters
@@ -173,13 +161,15 @@ def disturbance_torque(n, std, pole, seed):
         raise ValueError(f"pole must lie in [0, 1) for a stationary disturbance, got {pole!r}.")
     if not (np.isfinite(std) and std >= 0):
         raise ValueError(f"std must be a torque >= 0 N m, got {std!r}.")
-    from scipy import signal  # on first use: importing scipy.signal costs seconds
+    signal = lazy.scipy_signal()
 
     white = np.random.default_rng(seed).standard_normal(int(n))
     return std * np.sqrt(1 - pole ** 2) * signal.lfilter([1.0], [1.0, -pole], white)
 
 
-def heading_loop(params, seed, dither1, dither2, gain=0.0, turn_rate=0.0, torque=None):
+def heading_loop(params: RobotParams | None, seed: int, dither1: Sequence[float],
+                 dither2: Sequence[float], gain: float = 0.0, turn_rate: float = 0.0,
+                 torque: Sequence[float] | None = None) -> pd.DataFrame:
     """Run the robot with a proportional heading loop around a turning set-point.
 
     At sample ``k`` the host measures ``theta_k``, forms the error
@@ -210,7 +200,7 @@ def heading_loop(params, seed, dither1, dither2, gain=0.0, turn_rate=0.0, torque
     pandas.DataFrame
         The data schema; ``attrs["collisions"]`` counts wall collisions.
     """
-    params = _params(params)
+    params = study_params(params)
     dither1 = np.asarray(dither1, dtype=float)
     dither2 = np.asarray(dither2, dtype=float)
     n = len(dither1)
@@ -238,7 +228,7 @@ def heading_loop(params, seed, dither1, dither2, gain=0.0, turn_rate=0.0, torque
     return data
 
 
-def turn_gain(coefficients):
+def turn_gain(coefficients: pd.DataFrame | pd.Series) -> float:
     """Steady turn rate of the theta line per unit of opposite wheel command.
 
     ``(b2 - b1) / (1 + a2)`` [rad per sample per command unit] for
@@ -249,7 +239,7 @@ def turn_gain(coefficients):
     return float((c["b2"] - c["b1"]) / (1 + c["a2"]))
 
 
-def speed_gain(coefficients):
+def speed_gain(coefficients: pd.DataFrame | pd.Series) -> float:
     """Steady speed of the x line per unit of common command, ``(b1 + b2) / (1 + a2)``.
 
     [px per sample per command unit] along the heading; eq. (5) gives 0.2657.
@@ -258,8 +248,11 @@ def speed_gain(coefficients):
     return float((c["b1"] + c["b2"]) / (1 + c["a2"]))
 
 
-def open_closed_loop_study(seeds=range(3), n=1000, gain=4.0, dither=5.0, hold=3,
-                           turn_rate=0.3, torque_std=0.002, torque_pole=0.95, params=None):
+def open_closed_loop_study(seeds: Iterable[int] = range(3), n: int = 1000, gain: float = 4.0,
+                           dither: float = 5.0, hold: int = 3, turn_rate: float = 0.3,
+                           torque_std: float = 0.002, torque_pole: float = 0.95,
+                           params: RobotParams | None = None,
+                           methods: Iterable[str] = ("ls", "els")) -> pd.DataFrame:
     """Consideration 1 of section 3.1: estimates from closed-loop against open-loop data.
 
     For each seed, three records share the same inputs:
@@ -297,17 +290,19 @@ def open_closed_loop_study(seeds=range(3), n=1000, gain=4.0, dither=5.0, hold=3,
     torque_pole : float
         Its pole per sample (0.95: a memory of about 20 samples, longer than d).
     params : RobotParams, optional
+    methods : iterable of str
+        Estimators (names from :data:`paperlib.studies.monte_carlo.ESTIMATORS`).
 
     Returns
     -------
     pandas.DataFrame
-        One row per seed, record (``closed``, ``open``) and method (``ls``,
-        ``els``): the theta line's ``a1, a2, b1, b2``, ``turn_gain`` (see
+        One row per seed, record (``closed``, ``open``) and method (of
+        ``methods``): the theta line's ``a1, a2, b1, b2``, ``turn_gain`` (see
         :func:`turn_gain`), ``reference_turn_gain``, ``gain_error`` (relative,
         estimate / reference - 1) and ``a1_error`` (estimate - reference).
     """
-    params = _params(params)
-    seeds = check_seeds(seeds)
+    params = study_params(params)
+    seeds, methods = check_seeds(seeds), check_methods(methods)
     clean = params.with_changes(position_noise_px=0.0, heading_noise_rad=0.0)
     rows = []
     for seed in seeds:
@@ -319,7 +314,8 @@ def open_closed_loop_study(seeds=range(3), n=1000, gain=4.0, dither=5.0, hold=3,
         opened = heading_loop(params, seed + 500, u1, u2, 0.0, 0.0,
                               disturbance_torque(n, torque_std, torque_pole, seed + 500))
         reference = VirtualRobot(clean, seed=seed).run(u1, u2)
-        for method, fit in ESTIMATORS.items():
+        for method in methods:
+            fit = ESTIMATORS[method]
             ref = fit(reference).coefficients
             for kind, data in (("closed", closed), ("open", opened)):
                 est = fit(data).coefficients
@@ -332,122 +328,9 @@ def open_closed_loop_study(seeds=range(3), n=1000, gain=4.0, dither=5.0, hold=3,
     return table
 
 
-# ------------------------------------------------------------------- amplitude, collisions
-def prbs_run(amplitude=10.0, seed=1, n=3600, hold=3, walls=True, params=None):
-    """The PRBS experiment of :func:`paperlib.datasets.prbs_identification`, with or without walls.
-
-    ``walls=True`` is the generator itself, started from the field centre
-    (the shipped data for ``seed=1, n=3600, amplitude=10``). ``walls=False``
-    runs the same inputs and camera noise in a field
-    :data:`WALL_FREE_SCALE` times larger, started from its centre, and shifts
-    the positions back: until the first collision the two records agree, and
-    the wall-free one never collides.
-
-    Parameters
-    ----------
-    amplitude : float
-        PRBS level [command units].
-    seed : int
-        PRBS and camera noise seed (as the generator).
-    n : int
-        Samples.
-    hold : int
-        PRBS bit length [samples].
-    walls : bool
-    params : RobotParams, optional
-
-    Returns
-    -------
-    pandas.DataFrame
-        The data schema; ``attrs["collisions"]``.
-    """
-    params = _params(params)
-    cx, cy = params.field_width_px / 2, params.field_height_px / 2
-    if walls:
-        return prbs_identification(params, seed=seed, n=n, amplitude=amplitude, hold=hold,
-                                   initial=(cx, cy, 0.0))
-    s = WALL_FREE_SCALE
-    big = params.with_changes(field_width_px=params.field_width_px * s,
-                              field_height_px=params.field_height_px * s)
-    data = prbs_identification(big, seed=seed, n=n, amplitude=amplitude, hold=hold,
-                               initial=(cx * s, cy * s, 0.0))
-    data["x"] -= cx * (s - 1)
-    data["y"] -= cy * (s - 1)
-    return data
-
-
-def excitation_study(amplitudes=(3.0, 10.0, 30.0), seeds=range(2), n=1200, hold=3,
-                     params=None):
-    """Considerations 2 and 3 of section 3.1: PRBS amplitude, nonlinearity and collisions.
-
-    For each amplitude and seed, the PRBS experiment (:func:`prbs_run`) is
-    run with the walls and without them (same inputs, same camera noise) and
-    fitted by ELS (d = 8). Without walls, the change of the identified gains
-    with the amplitude is the unmodelled nonlinearity (dry friction, the
-    heading turning within the velocity lag, camera noise at low speed); the
-    difference between the two is what the collisions do.
-
-    Parameters
-    ----------
-    amplitudes : sequence of float
-        PRBS levels [command units].
-    seeds : iterable of int
-    n : int
-        Samples per record.
-    hold : int
-        PRBS bit length [samples].
-    params : RobotParams, optional
-
-    Returns
-    -------
-    pandas.DataFrame
-        One row per amplitude, seed and ``walls`` (bool): ``collisions``,
-        the ELS ``x_a1``, ``theta_a1``, ``speed_gain`` [px/sample/unit] and
-        ``turn_gain`` [rad/sample/unit], and ``physical_speed_gain``: the
-        robot's true steady speed per unit at that command
-        (:meth:`RobotParams.steady_speed_px`) [px/sample/unit].
-    """
-    params = _params(params)
-    seeds = check_seeds(seeds)
-    rows = []
-    for amplitude in amplitudes:
-        check_positive(amplitude, "amplitude", "command units")
-        physical = params.steady_speed_px(amplitude) * params.control_period / amplitude
-        for seed in seeds:
-            for walls in (True, False):
-                data = prbs_run(amplitude, seed, n, hold, walls, params)
-                c = fit_els(data).coefficients
-                rows.append(dict(amplitude=float(amplitude), seed=seed, walls=walls,
-                                 collisions=int(data.attrs["collisions"]),
-                                 x_a1=c.loc["a1", "x"], theta_a1=c.loc["a1", "theta"],
-                                 speed_gain=speed_gain(c), turn_gain=turn_gain(c),
-                                 physical_speed_gain=physical))
-    return pd.DataFrame(rows)
-
-
-def excitation_summary(table):
-    """Means over seeds of :func:`excitation_study`, walls and no walls side by side.
-
-    Returns
-    -------
-    pandas.DataFrame
-        Index ``amplitude``; columns ``collisions``, and for each of
-        ``speed_gain``, ``turn_gain``, ``x_a1`` the wall-free value
-        (``<name>_free``) and the value with walls (``<name>_walls``), and
-        ``physical_speed_gain``.
-    """
-    mean = table.groupby(["amplitude", "walls"]).mean(numeric_only=True)
-    free, walled = mean.xs(False, level="walls"), mean.xs(True, level="walls")
-    out = pd.DataFrame({"collisions": walled["collisions"]})
-    for name in ("speed_gain", "turn_gain", "x_a1"):
-        out[f"{name}_free"] = free[name]
-        out[f"{name}_walls"] = walled[name]
-    out["physical_speed_gain"] = free["physical_speed_gain"]
-    return out
-
-
 # ------------------------------------------------------------------------- reporting
-def compare_coefficients(models, reference=None):
+def compare_coefficients(models: Mapping[str, RobotModel],
+                         reference: pd.DataFrame | None = None) -> pd.DataFrame:
     """Coefficients of several fits beside eq. (5), with their standard errors.
 
     Parameters
@@ -480,7 +363,8 @@ def compare_coefficients(models, reference=None):
     return table
 
 
-def calibration_check(model, reference=None, a_tol=0.05, b_rel=0.25):
+def calibration_check(model: RobotModel, reference: pd.DataFrame | None = None,
+                      a_tol: float = 0.05, b_rel: float = 0.25) -> pd.DataFrame:
     """Is a fit close to eq. (5)? ``a1, a2`` within ``a_tol``, ``b1, b2`` within ``b_rel``.
 
     Parameters

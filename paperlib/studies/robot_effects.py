@@ -1,9 +1,9 @@
 """Section 3.1 on the simulated robot: what the PRBS amplitude, the walls and the input lag do.
 
 Each study runs the robot with a perfect camera
-(:func:`~paperlib.studies.camera_noise.noise_free_record`) and, where the
+(:func:`~paperlib.studies.records.noise_free_record`) and, where the
 camera matters, sees the same motion through many camera records
-(:func:`~paperlib.studies.camera_noise.camera_view`):
+(:func:`~paperlib.studies.records.camera_view`):
 
 * :func:`amplitude_study` separates the nonlinearity from the noise bias at
   several PRBS amplitudes (consideration 2 of section 3.1);
@@ -16,30 +16,29 @@ camera matters, sees the same motion through many camera records
 to what :func:`paperlib.figures.plot_considerations` draws.
 """
 
+from collections.abc import Iterable, Mapping
 from dataclasses import fields
 
-import numpy as np
 import pandas as pd
 
+from .. import paper
+from ..datasets.schema import check_positive, check_seeds
 from ..identify import fit_arx_line, information_criteria
 from ..model import OUTPUTS
-from ..robot import DEFAULT_PARAMS
-from .camera_noise import (
-    STUDY_ESTIMATORS,
-    _methods,
-    _params,
-    _seeds,
-    camera_view,
-    noise_free_record,
-)
+from ..robot import DEFAULT_PARAMS, RobotParams
 from .identification import speed_gain, turn_gain
+from .monte_carlo import ESTIMATORS, check_methods
+from .records import camera_view, noise_free_record, study_params
 
 __all__ = ["LAG_VARIANTS", "amplitude_study", "considerations_summary", "input_lag_study",
            "walls_study"]
 
 
-def amplitude_study(amplitudes=(3.0, 10.0, 30.0), seeds=range(10), methods=("ls", "els", "pem"),
-                    n=1200, hold=3, params=None, record_seed=1, noise_free_methods=("ls",)):
+def amplitude_study(amplitudes: Iterable[float] = (3.0, 10.0, 30.0),
+                    seeds: Iterable[int] = range(10),
+                    methods: Iterable[str] = ("ls", "els", "pem"), n: int = 1200, hold: int = 3,
+                    params: RobotParams | None = None, record_seed: int = 1,
+                    noise_free_methods: Iterable[str] = ("ls",)) -> pd.DataFrame:
     """PRBS amplitude: the nonlinearity (noise-free, wall-free) against the noise bias.
 
     For each amplitude the wall-free PRBS experiment is run once with a
@@ -48,7 +47,9 @@ def amplitude_study(amplitudes=(3.0, 10.0, 30.0), seeds=range(10), methods=("ls"
     robot's nonlinearity (dry friction, ...), since there are neither noise
     nor walls. Each seed then gives a camera record of the same motion,
     fitted by every method: the difference from the noise-free fit is what
-    the camera noise does to that estimator at that amplitude.
+    the camera noise does to that estimator at that amplitude. Beside them,
+    the robot's physical speed gain at that command
+    (:meth:`paperlib.robot.RobotParams.steady_speed_px`).
 
     The structure of eq. (4) does not describe the robot exactly, so there is
     no single "true" value: each criterion has its own best fit of the
@@ -62,7 +63,7 @@ def amplitude_study(amplitudes=(3.0, 10.0, 30.0), seeds=range(10), methods=("ls"
     seeds : iterable of int
         Camera-noise seeds.
     methods : iterable of str
-        Estimators of the camera records (names from :data:`STUDY_ESTIMATORS`).
+        Estimators of the camera records (names from :data:`ESTIMATORS`).
     n, hold : int
         Samples per record and PRBS bit length [samples].
     params : RobotParams, optional
@@ -77,38 +78,56 @@ def amplitude_study(amplitudes=(3.0, 10.0, 30.0), seeds=range(10), methods=("ls"
     pandas.DataFrame
         One row per amplitude, method and seed (seed -1 for the noise-free
         fits): ``speed_gain`` [px/sample/unit], ``turn_gain``
-        [rad/sample/unit], ``x_a1``, ``theta_a1``.
+        [rad/sample/unit], ``x_a1``, ``theta_a1`` and ``physical_speed_gain``:
+        the robot's steady speed per unit at that command, from its
+        parameters [px/sample/unit].
     """
-    seeds, methods = _seeds(seeds), _methods(methods)
-    reference_methods = _methods(noise_free_methods)
+    seeds, methods = check_seeds(seeds), check_methods(methods)
+    reference_methods = check_methods(noise_free_methods)
+    p = study_params(params)
     rows = []
     for amplitude in amplitudes:
-        if not (np.isfinite(amplitude) and amplitude > 0):
-            raise ValueError(f"every amplitude must be > 0 command units, got {amplitude!r}.")
+        amplitude = check_positive(amplitude, "every amplitude", "command units")
+        physical = p.steady_speed_px(amplitude) * p.control_period / amplitude
         record = noise_free_record(params, seed=record_seed, n=n, amplitude=float(amplitude),
                                    hold=hold, walls=False)
-        fits = [("noise-free" if m == "ls" else f"noise-free-{m}", -1, STUDY_ESTIMATORS[m](record))
+        fits = [("noise-free" if m == "ls" else f"noise-free-{m}", -1, ESTIMATORS[m](record))
                 for m in reference_methods]
         for seed in seeds:
             data = camera_view(record, seed, params)
-            fits += [(m, seed, STUDY_ESTIMATORS[m](data)) for m in methods]
+            fits += [(m, seed, ESTIMATORS[m](data)) for m in methods]
         for method, seed, model in fits:
             c = model.coefficients
             rows.append({"amplitude": float(amplitude), "method": method, "seed": seed,
                          "speed_gain": speed_gain(c), "turn_gain": turn_gain(c),
-                         "x_a1": c.loc["a1", "x"], "theta_a1": c.loc["a1", "theta"]})
+                         "x_a1": c.loc["a1", "x"], "theta_a1": c.loc["a1", "theta"],
+                         "physical_speed_gain": physical})
     return pd.DataFrame(rows)
 
 
-def walls_study(seeds=range(10), methods=("els", "pem"), n=1200, amplitude=10.0, hold=3,
-                params=None):
+def walls_study(seeds: Iterable[int] = range(10), methods: Iterable[str] = ("els", "pem"),
+                n: int = 1200, amplitude: float = 10.0, hold: int = 3,
+                params: RobotParams | None = None) -> pd.DataFrame:
     """What the collisions do: the same PRBS with and without walls, per seed.
 
     Each seed is its own PRBS experiment (``seed`` as in the shipped
     generator), run through the robot's camera (its noise seeded by
     ``seed``) once in the usual field and once in a field without reachable
-    walls. The shift of each coefficient, in standard errors of the fit
-    with walls, says whether the collisions matter.
+    walls (:func:`~paperlib.studies.records.wall_free`). The shift of each
+    coefficient, in standard errors of the fit with walls, says whether the
+    collisions matter.
+
+    Parameters
+    ----------
+    seeds : iterable of int
+        PRBS and camera-noise seeds, one experiment each.
+    methods : iterable of str
+        Names from :data:`paperlib.studies.monte_carlo.ESTIMATORS`.
+    n, hold : int
+        Samples per record and PRBS bit length [samples].
+    amplitude : float
+        PRBS level [command units].
+    params : RobotParams, optional
 
     Returns
     -------
@@ -116,7 +135,7 @@ def walls_study(seeds=range(10), methods=("els", "pem"), n=1200, amplitude=10.0,
         One row per seed, method, line and coefficient: ``collisions``,
         ``with_walls``, ``without``, ``stderr`` and ``shift`` (in standard errors).
     """
-    seeds, methods = _seeds(seeds), _methods(methods)
+    seeds, methods = check_seeds(seeds), check_methods(methods)
     rows = []
     for seed in seeds:
         walled = noise_free_record(params, seed=seed, n=n, amplitude=amplitude, hold=hold)
@@ -124,7 +143,7 @@ def walls_study(seeds=range(10), methods=("els", "pem"), n=1200, amplitude=10.0,
                                  walls=False)
         seen_walled, seen_free = camera_view(walled, seed, params), camera_view(free, seed, params)
         for method in methods:
-            a, b = STUDY_ESTIMATORS[method](seen_walled), STUDY_ESTIMATORS[method](seen_free)
+            a, b = ESTIMATORS[method](seen_walled), ESTIMATORS[method](seen_free)
             for line in OUTPUTS:
                 for name in a.coefficients.index:
                     se = a.stderr.loc[name, line]
@@ -137,7 +156,6 @@ def walls_study(seeds=range(10), methods=("els", "pem"), n=1200, amplitude=10.0,
     return table
 
 
-
 #: Robots of :func:`input_lag_study`: the calibrated one and three with a cause switched off.
 LAG_VARIANTS = {
     "the robot": {},
@@ -147,7 +165,8 @@ LAG_VARIANTS = {
 }
 
 
-def input_lag_study(variants=None, n=1200, seed=1, delay=8, params=None):
+def input_lag_study(variants: Mapping[str, dict] | None = None, n: int = 1200, seed: int = 1,
+                    delay: int = paper.DELAY, params: RobotParams | None = None) -> pd.DataFrame:
     """How much of the heading's answer to ``u_{k-d}`` arrives one sample later, and why.
 
     For each robot the PRBS experiment is run with a perfect camera
@@ -176,7 +195,7 @@ def input_lag_study(variants=None, n=1200, seed=1, delay=8, params=None):
     variants = LAG_VARIANTS if variants is None else dict(variants)
     if not variants:
         raise ValueError("variants is empty; give at least one robot (name -> parameter changes).")
-    base = _params(params)
+    base = study_params(params)
     known = {f.name for f in fields(base)}
     rows = []
     for name, changes in variants.items():
@@ -197,7 +216,8 @@ def input_lag_study(variants=None, n=1200, seed=1, delay=8, params=None):
     return pd.DataFrame(rows).set_index("variant")
 
 
-def considerations_summary(loop, amplitude, walls):
+def considerations_summary(loop: pd.DataFrame, amplitude: pd.DataFrame,
+                           walls: pd.DataFrame) -> dict[str, pd.DataFrame]:
     """The three considerations of section 3.1 reduced to what their figure shows.
 
     Parameters

@@ -9,19 +9,21 @@ fewer than :data:`FLEET_MIN_RUNS` runs runs them one by one, which is then faste
 """
 
 import itertools
+from collections.abc import Sequence
 
 import numpy as np
 import pandas as pd
+from numpy.typing import ArrayLike
 
 from .. import paper
-from ..model import PAPER_MODEL
-from ..orientation.controller import SCHEMES
+from ..model import PAPER_MODEL, RobotModel
 from ..orientation.fleet_runner import fleet_closed_loop
 from ..orientation.metrics import command_variance, step_metrics_batch
 from ..orientation.runners import closed_loop
+from ..orientation.schemes import SCHEMES
 from ..orientation.tuning import SIMC_INTEGRAL_FACTOR, integrating_gain, simc_integral_gain
-from ..prediction.observer import ThetaObserver
-from ..robot import VirtualRobot
+from ..prediction import ThetaObserver
+from ..robot import RobotParams, VirtualRobot
 
 __all__ = ["FLEET_MIN_RUNS", "best_settling", "robot_gain_sweep", "robot_trials"]
 
@@ -33,9 +35,12 @@ __all__ = ["FLEET_MIN_RUNS", "best_settling", "robot_gain_sweep", "robot_trials"
 FLEET_MIN_RUNS = 16
 
 
-def robot_trials(gains, seeds, params=None, setpoint=paper.STEP_SETPOINT_RAD,
-                 duration=paper.STEP_DURATION_S, model=PAPER_MODEL, disturbance=0.0,
-                 disturbance_time=None, *, process_std=0.002):
+def robot_trials(gains: pd.DataFrame, seeds: Sequence[int], params: RobotParams | None = None,
+                 setpoint: float = paper.STEP_SETPOINT_RAD,
+                 duration: float = paper.STEP_DURATION_S, model: RobotModel = PAPER_MODEL,
+                 disturbance: float = 0.0, disturbance_time: float | None = None, *,
+                 process_std: float = 0.002
+                 ) -> tuple[pd.DataFrame, dict[tuple[str, int], pd.DataFrame]]:
     """Set-point steps of several loops on the VirtualRobot, each over several camera seeds.
 
     Each run is :func:`paperlib.orientation.runners.closed_loop` on a fresh
@@ -50,7 +55,7 @@ def robot_trials(gains, seeds, params=None, setpoint=paper.STEP_SETPOINT_RAD,
     gains : pandas.DataFrame
         One row per loop: ``scheme`` (``"none"``, ``"predictor"``, ``"smith"``
         or ``"observer"``: the predictor started from a
-        :class:`paperlib.prediction.observer.ThetaObserver`), ``kp`` [u per rad], ``ki``
+        :class:`paperlib.prediction.ThetaObserver`), ``kp`` [u per rad], ``ki``
         [u per rad per sample], optional ``horizon`` (ignored for ``"none"``)
         and ``label`` (default the scheme), e.g. the ``best`` rows of
         :func:`paperlib.orientation.tuning.tune_pi_simc`.
@@ -146,9 +151,14 @@ def _single_run(label, scheme, kp, ki, horizon, seed, *, params, model, setpoint
                        observer=observer)
 
 
-def robot_gain_sweep(kp_grid, seeds, schemes=("none", "predictor"), horizons=(None,),
-                     factors=(SIMC_INTEGRAL_FACTOR,), params=None, model=PAPER_MODEL,
-                     setpoint=paper.STEP_SETPOINT_RAD, duration=paper.STEP_DURATION_S):
+def robot_gain_sweep(kp_grid: ArrayLike, seeds: Sequence[int],
+                     schemes: Sequence[str] = ("none", "predictor"),
+                     horizons: Sequence[int | None] = (None,),
+                     factors: Sequence[float] = (SIMC_INTEGRAL_FACTOR,),
+                     params: RobotParams | None = None, model: RobotModel = PAPER_MODEL,
+                     setpoint: float = paper.STEP_SETPOINT_RAD,
+                     duration: float = paper.STEP_DURATION_S
+                     ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Set-point steps on the VirtualRobot over a grid of PI gains and predictor horizons.
 
     Every combination of scheme (with each horizon for the compensated
@@ -224,7 +234,7 @@ def robot_gain_sweep(kp_grid, seeds, schemes=("none", "predictor"), horizons=(No
     return table.reset_index(drop=True), trials
 
 
-def best_settling(table):
+def best_settling(table: pd.DataFrame) -> pd.DataFrame:
     """The loop of each scheme that settles fastest (median) on every seed.
 
     Parameters

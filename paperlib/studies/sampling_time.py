@@ -6,27 +6,30 @@ its velocities, and :func:`sampling_time_records` repeats both over seeds
 (a table stored in ``data/studies/``, see :mod:`paperlib.studies.stored`).
 """
 
+from collections.abc import Iterable, Sequence
+
 import numpy as np
 import pandas as pd
 
 from .. import paper
 from ..datasets.schema import check_positive, check_seeds
-from ..identify import sampling_time_check
-from ..robot import VirtualRobot
-from ..signals import prbs
-from .identification import WALL_FREE_SCALE, _params
+from ..identify import SamplingTimeCheck, sampling_time_check
+from ..robot import RobotParams
+from .records import noise_free_record, study_params
 
 __all__ = ["fast_sampled_record", "sampling_time_records", "sampling_time_study"]
 
 
-def fast_sampled_record(dt_fast=0.003, duration=30.0, amplitude=10.0, hold_s=0.081, seed=1,
-                        params=None):
+def fast_sampled_record(dt_fast: float = 0.003, duration: float = 30.0,
+                        amplitude: float = 10.0, hold_s: float = 0.081, seed: int = 1,
+                        params: RobotParams | None = None) -> pd.DataFrame:
     """A fast-sampled, noiseless record of the robot under PRBS, with its velocities.
 
     The robot is run with a control period and camera frame period of
-    ``dt_fast``, no camera noise, a camera resolution 100 times finer (so the
-    whole-pixel rounding does not corrupt the differences) and walls far
-    away. The inputs are PRBS whose bits last ``hold_s`` seconds (the shipped
+    ``dt_fast`` and seen by the perfect camera of
+    :func:`~paperlib.studies.records.noise_free_record` (no noise, a resolution
+    100 times finer, so the whole-pixel rounding does not corrupt the
+    differences), without walls. The inputs are PRBS whose bits last ``hold_s`` seconds (the shipped
     identification data: 3 samples of 27 ms). They are not independent:
     :func:`paperlib.signals.prbs` gives every seed the same maximum-length
     sequence started at another point, so ``u2`` is ``u1``'s sequence
@@ -53,38 +56,31 @@ def fast_sampled_record(dt_fast=0.003, duration=30.0, amplitude=10.0, hold_s=0.0
     Returns
     -------
     pandas.DataFrame
-        Columns ``t, u1, u2, x, y, theta`` (x, y in the robot's normal pixels)
-        and ``speed`` [m/s, forward speed] and ``yaw_rate`` [rad/s], the
-        backward differences of the pose (NaN in row 0).
+        Columns ``t, u1, u2, x, y, theta`` (x, y in the robot's normal pixels
+        of the usual field) and ``speed`` [m/s, forward speed] and ``yaw_rate``
+        [rad/s], the backward differences of the pose (NaN in row 0);
+        ``attrs["collisions"]`` (0) and ``attrs["dt_fast"]`` [s].
     """
-    params = _params(params)
+    params = study_params(params)
     dt_fast = check_positive(dt_fast, "dt_fast", "seconds")
     duration = check_positive(duration, "duration", "seconds")
     n = int(round(duration / dt_fast))
     hold = max(1, int(round(hold_s / dt_fast)))
-    fine = 100.0
-    fast = params.with_changes(
-        control_period=dt_fast, frame_rate=1.0 / dt_fast, frame_phase=0.0,
-        position_noise_px=0.0, heading_noise_rad=0.0,
-        px_per_m_x=params.px_per_m_x * fine, px_per_m_y=params.px_per_m_y * fine,
-        field_width_px=params.field_width_px * fine * WALL_FREE_SCALE,
-        field_height_px=params.field_height_px * fine * WALL_FREE_SCALE)
-    robot = VirtualRobot(fast, seed=seed)
-    data = robot.run(prbs(n, amplitude, hold=hold, seed=seed),
-                     prbs(n, amplitude, hold=hold, seed=seed + 100))
+    fast = params.with_changes(control_period=dt_fast, frame_rate=1.0 / dt_fast,
+                               frame_phase=0.0)
+    data = noise_free_record(fast, seed=seed, n=n, amplitude=amplitude, hold=hold, walls=False)
     theta = data["theta"].to_numpy()
-    vx = np.diff(data["x"].to_numpy()) / fast.px_per_m_x / dt_fast
-    vy = np.diff(data["y"].to_numpy()) / fast.px_per_m_y / dt_fast
+    vx = np.diff(data["x"].to_numpy()) / params.px_per_m_x / dt_fast
+    vy = np.diff(data["y"].to_numpy()) / params.px_per_m_y / dt_fast
     speed = vx * np.cos(theta[:-1]) + vy * np.sin(theta[:-1])
-    data["x"] /= fine
-    data["y"] /= fine
     data["speed"] = np.r_[np.nan, speed]
     data["yaw_rate"] = np.r_[np.nan, np.diff(theta) / dt_fast]
     data.attrs["dt_fast"] = dt_fast
     return data
 
 
-def sampling_time_study(record, signals=("speed", "yaw_rate"), T=paper.DT):
+def sampling_time_study(record: pd.DataFrame, signals: Sequence[str] = ("speed", "yaw_rate"),
+                        T: float = paper.DT) -> tuple[dict[str, SamplingTimeCheck], pd.DataFrame]:
     """The sampling-time rule of ref. [10] on the velocities of a fast record.
 
     The rule needs a stationary output: the positions of eq. (4) integrate
@@ -125,8 +121,9 @@ def sampling_time_study(record, signals=("speed", "yaw_rate"), T=paper.DT):
     return checks, table
 
 
-def sampling_time_records(seeds=range(1, 12), dt_fast=0.003, signals=("speed", "yaw_rate"),
-                          T=paper.DT, **record_args):
+def sampling_time_records(seeds: Iterable[int] = range(1, 12), dt_fast: float = 0.003,
+                          signals: Sequence[str] = ("speed", "yaw_rate"), T: float = paper.DT,
+                          **record_args) -> pd.DataFrame:
     """The sampling-time rule on several fast records, one per seed.
 
     Parameters

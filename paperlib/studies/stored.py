@@ -12,7 +12,9 @@ arguments and runs the study otherwise (a notebook's parameters may differ).
 import argparse
 import hashlib
 import json
+import os
 import sys
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -21,8 +23,8 @@ import pandas as pd
 from .. import __version__
 from ..datasets import paths
 from ..datasets.records import load
-from .camera_noise import estimator_monte_carlo
 from .identification import open_closed_loop_study
+from .monte_carlo import camera_records, estimator_monte_carlo
 from .robot_effects import LAG_VARIANTS, amplitude_study, input_lag_study, walls_study
 from .sampling_time import sampling_time_records
 
@@ -50,7 +52,7 @@ def _folder(folder):
     return Path(paths.DATA / "studies" if folder is None else folder)
 
 
-def run_study(name, **changes):
+def run_study(name: str, **changes) -> dict[str, pd.DataFrame]:
     """Run one stored study with its arguments of :data:`STUDIES` (``changes`` override them).
 
     Returns
@@ -64,7 +66,9 @@ def run_study(name, **changes):
         raise ValueError(f"unknown study {name!r}; choose from {list(STUDIES)}.")
     args = {**STUDIES[name], **changes}
     if name == "monte_carlo":
-        mc = estimator_monte_carlo(validation=load("validation_trajectory"), **args)
+        seeds = args.pop("seeds")
+        mc = estimator_monte_carlo(camera_records(seeds), validation=load("validation_trajectory"),
+                                   **args)
         return {"monte_carlo_coefficients": mc.coefficients, "monte_carlo_derived": mc.derived}
     if name == "amplitude":
         return {name: amplitude_study(**args)}
@@ -82,7 +86,8 @@ def _csv_bytes(table):
     return table.to_csv(index=False, lineterminator="\n").encode("utf-8")
 
 
-def write_studies(names=None, folder=None):
+def write_studies(names: Iterable[str] | None = None,
+                  folder: str | os.PathLike | None = None) -> Path:
     """Run the stored studies and write their tables and ``studies.json`` (arguments, sha256).
 
     Parameters
@@ -115,7 +120,7 @@ def write_studies(names=None, folder=None):
     return sidecar
 
 
-def load_studies(folder=None):
+def load_studies(folder: str | os.PathLike | None = None) -> dict[str, pd.DataFrame]:
     """Read the stored study tables after checking each against its sha256.
 
     Returns
@@ -147,7 +152,7 @@ def load_studies(folder=None):
     return out
 
 
-def check_studies(folder=None):
+def check_studies(folder: str | os.PathLike | None = None) -> list[str]:
     """Verify the stored tables: checksums, and the first seed (or variant) recomputed.
 
     Returns
@@ -184,7 +189,8 @@ def check_studies(folder=None):
     return problems
 
 
-def stored_or_run(name, folder=None, **arguments):
+def stored_or_run(name: str, folder: str | os.PathLike | None = None,
+                  **arguments) -> pd.DataFrame:
     """One stored table if ``arguments`` are its stored ones, else a fresh run of the study.
 
     Parameters
@@ -211,7 +217,7 @@ def stored_or_run(name, folder=None, **arguments):
     return table
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     """Command line: regenerate ``data/studies/`` (default), some studies, or ``--check``."""
     parser = argparse.ArgumentParser(prog="python -m paperlib.studies",
                                      description="Regenerate or check the stored study tables.")

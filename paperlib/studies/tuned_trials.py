@@ -9,14 +9,17 @@ their interquartile range (:func:`trial_summary`). :func:`integrator_leak` and
 :func:`with_theta_sum` take apart why a model's loops cannot be tuned by the rule.
 """
 
+from collections.abc import Mapping, Sequence
+
 import numpy as np
 import pandas as pd
 
 from .. import paper
 from ..model import RobotModel
-from ..orientation.controller import SCHEMES, channel_terms
+from ..orientation.schemes import SCHEMES
 from ..orientation.tuning import SIMC_INTEGRAL_FACTOR, tune_pi_simc
-from ..robot import DEFAULT_PARAMS
+from ..prediction import channel_terms
+from ..robot import DEFAULT_PARAMS, RobotParams
 from .robot_loops import robot_trials
 
 __all__ = ["ROBOT_RULE", "SUMMARY_METRICS", "format_summary", "integrator_leak", "model_ratios",
@@ -36,7 +39,9 @@ SUMMARY_METRICS = ("iae", "settling_time", "overshoot", "command_variance")
 _NO_POINT = "no Kp of the grid"       # how tune_pi_simc says that no grid point is admissible
 
 
-def tune_schemes(model, schemes=SCHEMES, *, rule=None, horizon=None):
+def tune_schemes(model: RobotModel, schemes: Sequence[str] = SCHEMES, *,
+                 rule: Mapping[str, object] | None = None,
+                 horizon: int | None = None) -> pd.DataFrame:
     """The PI of each scheme tuned on ``model`` by one rule, or why none is admissible.
 
     :func:`paperlib.orientation.tuning.tune_pi_simc` for each scheme; a scheme whose grid
@@ -84,9 +89,11 @@ def tune_schemes(model, schemes=SCHEMES, *, rule=None, horizon=None):
     return table.reindex(columns=columns)
 
 
-def tune_and_trial(models, seeds, *, schemes=SCHEMES, rule=None, gains=None,
-                   observer_process_std=None, params=None, setpoint=paper.STEP_SETPOINT_RAD,
-                   duration=paper.STEP_DURATION_S):
+def tune_and_trial(models: Mapping[str, RobotModel], seeds: Sequence[int], *,
+                   schemes: Sequence[str] = SCHEMES, rule: Mapping[str, object] | None = None,
+                   gains: pd.DataFrame | None = None, observer_process_std: float | None = None,
+                   params: RobotParams | None = None, setpoint: float = paper.STEP_SETPOINT_RAD,
+                   duration: float = paper.STEP_DURATION_S) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Tune each model's loops by one rule, then run them on the VirtualRobot with that model.
 
     For every model, :func:`tune_schemes` on the model itself; the admissible
@@ -94,7 +101,7 @@ def tune_and_trial(models, seeds, *, schemes=SCHEMES, rule=None, gains=None,
     (:func:`paperlib.studies.robot_loops` with ``model=`` that model, so
     the predictor, the Smith predictor and the wheel weights are the model's).
     Optionally an ``"observer"`` loop joins each model: the predictor's gains
-    with the prediction started from a :class:`paperlib.prediction.observer.ThetaObserver`.
+    with the prediction started from a :class:`paperlib.prediction.ThetaObserver`.
 
     Parameters
     ----------
@@ -173,7 +180,9 @@ def _wheel_variance(run, start):
     return float(run[["u1", "u2"]].to_numpy()[rows].var(axis=0).mean())
 
 
-def trial_summary(trials, *, by=("model", "scheme"), metrics=SUMMARY_METRICS, reference="none"):
+def trial_summary(trials: pd.DataFrame, *, by: Sequence[str] = ("model", "scheme"),
+                  metrics: Sequence[str] = SUMMARY_METRICS,
+                  reference: str = "none") -> pd.DataFrame:
     """Medians and interquartile ranges of robot trials, and the settling ratio to a reference.
 
     Parameters
@@ -226,7 +235,8 @@ def trial_summary(trials, *, by=("model", "scheme"), metrics=SUMMARY_METRICS, re
     return out
 
 
-def seeds_lower(trials, loop, other, metric, *, model=None):
+def seeds_lower(trials: pd.DataFrame, loop: str, other: str, metric: str, *,
+                model: str | None = None) -> tuple[int, int]:
     """In how many seeds one loop has a lower ``metric`` than another, seed by seed.
 
     Parameters
@@ -256,8 +266,9 @@ def seeds_lower(trials, loop, other, metric, *, model=None):
     return int((both[loop] < both[other]).sum()), len(both)
 
 
-def model_ratios(summary, model, reference, metrics=("iae", "settling_time",
-                                                    "wheel_command_variance")):
+def model_ratios(summary: pd.DataFrame, model: str, reference: str,
+                 metrics: Sequence[str] = ("iae", "settling_time", "wheel_command_variance")
+                 ) -> pd.DataFrame:
     """Median of each metric with one model over the same loop with another, per scheme.
 
     Parameters
@@ -284,7 +295,9 @@ def model_ratios(summary, model, reference, metrics=("iae", "settling_time",
     return a.loc[shared] / b.loc[shared]
 
 
-def format_summary(summary, metrics=SUMMARY_METRICS, digits=3, scale=None):
+def format_summary(summary: pd.DataFrame, metrics: Sequence[str] = SUMMARY_METRICS,
+                   digits: int = 3,
+                   scale: Mapping[str, tuple[float, str]] | None = None) -> pd.DataFrame:
     """:func:`trial_summary` as text, each metric ``median [q25, q75]`` in one column.
 
     Parameters
@@ -317,7 +330,7 @@ def format_summary(summary, metrics=SUMMARY_METRICS, digits=3, scale=None):
     return out
 
 
-def integrator_leak(model, duration=paper.STEP_DURATION_S):
+def integrator_leak(model: RobotModel, duration: float = paper.STEP_DURATION_S) -> dict:
     """How far the theta line's pole at ``z = 1`` is from a true integrator.
 
     ``1 - a1 z^-1 - a2 z^-2`` has the poles ``p_slow`` (1 when ``a1 + a2 = 1``)
@@ -365,7 +378,7 @@ def integrator_leak(model, duration=paper.STEP_DURATION_S):
             "hold_levels": hold / level, "delay": int(delay)}
 
 
-def with_theta_sum(model, total=1.0):
+def with_theta_sum(model: RobotModel, total: float = 1.0) -> RobotModel:
     """``model`` with the theta line's ``a2`` set so that ``a1 + a2 = total``.
 
     ``total = 1`` makes the slow pole an exact integrator and keeps ``a1``,

@@ -1,29 +1,38 @@
-"""What if...? Sweeps beyond the paper: stability maps, delay mismatch, estimator bias.
+"""What if...? Sweeps beyond the paper: stability maps, delay mismatch, prediction noise.
 
-Each sweep is one batch of :func:`paperlib.orientation.runners.simulate_cases` (or a
-Monte Carlo of the estimators) and returns a tidy table that the
-``plot_*`` functions of :mod:`paperlib.figures` draw.
+Each sweep is one batch of :func:`paperlib.orientation.runners.simulate_cases` and returns
+a tidy table that the ``plot_*`` functions of :mod:`paperlib.figures` draw. The estimator
+bias under coloured noise is the Monte Carlo of :mod:`paperlib.studies.monte_carlo`
+(:func:`~paperlib.studies.monte_carlo.coloured_records`).
 """
 
 import itertools
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
+from numpy.typing import ArrayLike
 
-from .. import paper
-from ..model import PAPER_MODEL
+from .. import lazy, paper
+from ..model import RobotModel
 from ..orientation.cases import make_cases
+from ..orientation.margins import loop_poles, spectral_radius
 from ..orientation.runners import simulate_cases
-from ..orientation.stability import critical_kp, loop_poles, spectral_radius
-from ..signals import prbs
+from ..orientation.stability import critical_kp
 
-__all__ = ["bias_summary", "delay_mismatch", "estimator_bias", "loop_response_and_poles",
-           "prediction_noise_gain", "simulate_coloured", "stability_map", "what_if_summary"]
+if TYPE_CHECKING:
+    from ..datasets.summary import Summary
+
+__all__ = ["delay_mismatch", "loop_response_and_poles", "prediction_noise_gain", "stability_map",
+           "what_if_summary"]
 
 
-def stability_map(model, kp_grid, ki_grid, schemes=("none", "predictor"), horizon=None,
-                  true_delay=None, gain_error=0.0, pole_error=0.0,
-                  duration=paper.STEP_DURATION_S):
+def stability_map(model: RobotModel, kp_grid: ArrayLike, ki_grid: ArrayLike,
+                  schemes: Sequence[str] = ("none", "predictor"), horizon: int | None = None,
+                  true_delay: int | None = None, gain_error: float = 0.0,
+                  pole_error: float = 0.0, duration: float = paper.STEP_DURATION_S
+                  ) -> pd.DataFrame:
     """Every (Kp, Ki) pair of a grid for each scheme: stability and step metrics.
 
     One batch of :func:`paperlib.orientation.simulate_cases` (noiseless, unquantised set-point
@@ -71,8 +80,10 @@ def stability_map(model, kp_grid, ki_grid, schemes=("none", "predictor"), horizo
     return result
 
 
-def delay_mismatch(model, controllers, mismatches, gain_errors=(0.0,), horizon=None,
-                   duration=paper.STEP_DURATION_S):
+def delay_mismatch(model: RobotModel, controllers: Mapping[str, tuple[str, float, float]],
+                   mismatches: ArrayLike, gain_errors: Sequence[float] = (0.0,),
+                   horizon: int | None = None,
+                   duration: float = paper.STEP_DURATION_S) -> pd.DataFrame:
     """Set-point steps when the plant's delay differs from the one the controller assumes.
 
     The controller's model keeps ``model.delay`` (``Dm``); the plant has
@@ -122,133 +133,11 @@ def delay_mismatch(model, controllers, mismatches, gain_errors=(0.0,), horizon=N
     return result
 
 
-
-def simulate_coloured(model, u1, u2, noise_level, noise_ma=(0.8, 0.3), seed=0):
-    """Data from eq. (4) with coloured (moving-average) equation noise on every line.
-
-    Each line ``c`` gets ``v_k = s_c (e_k + c1 e_{k-1} + c2 e_{k-2})`` added to
-    its right-hand side, ``e`` white unit normal (``numpy.random.default_rng(seed)``),
-    ``s_c = noise_level * std(b1 u1 + b2 u2)`` of that line (so the level is
-    the ratio of noise to input forcing, the same for x [px], y [px] and
-    theta [rad]). This is the noise model that extended least squares
-    estimates and that biases least squares.
-
-    Parameters
-    ----------
-    model : RobotModel
-    u1, u2 : array_like
-        Commands [command units].
-    noise_level : float
-        Noise-to-forcing ratio (>= 0).
-    noise_ma : tuple of float
-        ``(c1, c2)`` of the moving-average colouring.
-    seed : int
-
-    Returns
-    -------
-    pandas.DataFrame
-        The data schema ``t, u1, u2, x, y, theta``.
-    """
-    u1 = np.asarray(u1, dtype=float)
-    u2 = np.asarray(u2, dtype=float)
-    if not (np.isfinite(noise_level) and noise_level >= 0):
-        raise ValueError(f"noise_level must be >= 0, got {noise_level!r}.")
-    n, d = len(u1), model.delay
-    rng = np.random.default_rng(seed)
-    u1d = np.r_[np.zeros(d), u1][:n]
-    u2d = np.r_[np.zeros(d), u2][:n]
-    from scipy import signal  # on first use: importing scipy.signal costs seconds
-
-    ma = np.r_[1.0, np.asarray(noise_ma, dtype=float)]
-    noise = {}
-    for c in ("theta", "x", "y"):            # the draw order of the shipped studies
-        a1, a2, b1, b2 = model.coefficients[c]
-        scale = noise_level * np.std(b1 * u1d + b2 * u2d)
-        noise[c] = scale * signal.lfilter(ma, [1.0], rng.standard_normal(n))
-    return model.simulate(u1, u2, equation_noise=pd.DataFrame(noise))
-
-
-def estimator_bias(model=PAPER_MODEL, noise_levels=(0.0, 0.5, 1.0), seeds=range(10),
-                   n_samples=1500, amplitude=10.0, hold=2, noise_ma=(0.8, 0.3),
-                   iterations=10, noise_order=2):
-    """Monte Carlo of least squares against extended least squares under coloured noise.
-
-    For every noise level and seed: two independent PRBS (``paperlib.signals.prbs``,
-    seeds ``2 seed`` and ``2 seed + 1``), data from :func:`simulate_coloured`,
-    then :func:`paperlib.identify.fit_ls` and :func:`paperlib.identify.fit_els`
-    with the model's delay. A loop over the runs: each is a separate
-    estimation.
-
-    Parameters
-    ----------
-    model : RobotModel
-        The true model (default eq. 5).
-    noise_levels : sequence of float
-        Noise-to-forcing ratios (see :func:`simulate_coloured`).
-    seeds : iterable of int
-        Monte Carlo seeds.
-    n_samples : int
-        Samples per record.
-    amplitude : float
-        PRBS level [command units].
-    hold : int
-        PRBS bit length [samples].
-    noise_ma : tuple of float
-        Moving-average colouring of the noise.
-    iterations, noise_order : int
-        Passed to ``fit_els``.
-
-    Returns
-    -------
-    pandas.DataFrame
-        Long table: ``noise_level, seed, method`` (``"ls"``, ``"els"``),
-        ``line`` (x, y, theta), ``coefficient`` (a1, a2, b1, b2), ``true``,
-        ``estimate``, ``error`` (estimate - true) and ``relative_error``.
-    """
-    from ..identify import fit_els, fit_ls
-
-    truth = model.coefficients
-    rows = []
-    for level in noise_levels:
-        for seed in seeds:
-            u1 = prbs(n_samples, amplitude, hold=hold, seed=2 * seed)
-            u2 = prbs(n_samples, amplitude, hold=hold, seed=2 * seed + 1)
-            data = simulate_coloured(model, u1, u2, level, noise_ma, seed)
-            fits = {"ls": fit_ls(data, delay=model.delay),
-                    "els": fit_els(data, delay=model.delay, iterations=iterations,
-                                   noise_order=noise_order)}
-            for method, fit in fits.items():
-                est = fit.coefficients.loc[truth.index, truth.columns]
-                for line in truth.columns:
-                    for name in truth.index:
-                        true, value = float(truth.loc[name, line]), float(est.loc[name, line])
-                        rows.append((float(level), int(seed), method, line, name, true, value))
-    table = pd.DataFrame(rows, columns=["noise_level", "seed", "method", "line", "coefficient",
-                                        "true", "estimate"])
-    table["error"] = table["estimate"] - table["true"]
-    table["relative_error"] = table["error"] / table["true"].abs()
-    return table
-
-
-def bias_summary(table):
-    """Mean and spread of the coefficient errors of :func:`estimator_bias`.
-
-    Returns
-    -------
-    pandas.DataFrame
-        Index ``noise_level, method, line, coefficient``; columns ``bias``
-        (mean error), ``std`` and ``t`` (bias over its standard error).
-    """
-    g = table.groupby(["noise_level", "method", "line", "coefficient"])["error"]
-    out = pd.DataFrame({"bias": g.mean(), "std": g.std(ddof=1), "runs": g.size()})
-    out["t"] = out["bias"] / (out["std"] / np.sqrt(out["runs"]))
-    return out
-
-
-
-def loop_response_and_poles(model, kp, ki, *, predictor=True, horizon=None, true_delay=None,
-                            assumed_delay=None, gain_error=0.0, duration=paper.STEP_DURATION_S,
-                            n_gains=120):
+def loop_response_and_poles(model: RobotModel, kp: float, ki: float, *, predictor: bool = True,
+                            horizon: int | None = None, true_delay: int | None = None,
+                            assumed_delay: int | None = None, gain_error: float = 0.0,
+                            duration: float = paper.STEP_DURATION_S,
+                            n_gains: int = 120) -> dict:
     """One loop's set-point step and its closed-loop poles as Kp sweeps beyond the limit.
 
     What :func:`paperlib.figures.plot_response_and_locus` draws (and the
@@ -304,20 +193,21 @@ def loop_response_and_poles(model, kp, ki, *, predictor=True, horizon=None, true
             "predictor": bool(predictor)}
 
 
-def prediction_noise_gain(model, process_stds, measurement_std, horizon=None):
+def prediction_noise_gain(model: RobotModel, process_stds: Mapping[str, float | None],
+                          measurement_std: float, horizon: int | None = None) -> pd.DataFrame:
     """White camera noise on the heading prediction, per unit of noise, in closed form.
 
     With no input the filtered state of the theta line obeys
     ``s_k = F s_{k-1} + M z_k``, ``F = (I - M C) A`` (``A`` the companion matrix
     of ``a1, a2``, ``C = [1, 0]``, ``M`` the gain of
-    :func:`paperlib.prediction.observer.steady_state_gain`), and the ``h``-step
+    :func:`paperlib.prediction.steady_state_gain`), and the ``h``-step
     prediction is ``C A^h s_k``. Its response to white noise of unit variance
     has the standard deviation ``sqrt(sum_k (C A^h F^k M)^2) = sqrt(C A^h X (C A^h)^T)``
     with ``X = F X F^T + M M^T`` (a discrete Lyapunov equation,
     :func:`scipy.linalg.solve_discrete_lyapunov`). The paper's
     predictor is ``M = [1, 0]`` (it takes the measurements as the state), for
     which this is ``sqrt(alpha^2 + beta^2)`` of
-    :func:`paperlib.orientation.controller.predictor_coefficients`.
+    :func:`paperlib.prediction.predictor_coefficients`.
 
     Parameters
     ----------
@@ -337,10 +227,9 @@ def prediction_noise_gain(model, process_stds, measurement_std, horizon=None):
         Indexed by label: ``process_std`` [rad], ``gain_M0``, ``gain_M1`` (the
         observer's gain ``M``) and ``noise_gain`` [-].
     """
-    from scipy.linalg import solve_discrete_lyapunov
+    solve_discrete_lyapunov = lazy.scipy_linalg().solve_discrete_lyapunov
 
-    from ..orientation.controller import channel_terms
-    from ..prediction.observer import steady_state_gain
+    from ..prediction import channel_terms, steady_state_gain
 
     a1, a2, _, d = channel_terms(model)
     h = d - 1 if horizon is None else int(horizon)
@@ -361,8 +250,9 @@ def prediction_noise_gain(model, process_stds, measurement_std, horizon=None):
     return pd.DataFrame(rows).T
 
 
-def what_if_summary(*, limits, near, mismatch, bias_table, robot, delay, n_seeds,
-                    notebook="09_what_if"):
+def what_if_summary(*, limits: pd.DataFrame, near: pd.DataFrame, mismatch: pd.DataFrame,
+                    bias_table: pd.DataFrame, robot: pd.DataFrame, delay: int, n_seeds: int,
+                    notebook: str = "09_what_if") -> "Summary":
     """The numbers of notebook 09 beside the paper's, as a :class:`paperlib.datasets.Summary`.
 
     Parameters
@@ -374,7 +264,8 @@ def what_if_summary(*, limits, near, mismatch, bias_table, robot, delay, n_seeds
     mismatch : pandas.DataFrame
         :func:`delay_mismatch` with the controller ``"PI + predictor, tuned"``.
     bias_table : pandas.DataFrame
-        :func:`bias_summary`.
+        :func:`paperlib.studies.monte_carlo.bias_summary` of the Monte Carlo of
+        :func:`~paperlib.studies.monte_carlo.coloured_records`.
     robot : pandas.DataFrame
         :func:`paperlib.studies.trial_summary` of the robot trials, indexed by
         ``model, scheme``, with the ``"eq. (5)"`` loops ``predictor`` and
