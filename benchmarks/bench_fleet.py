@@ -66,7 +66,7 @@ def main():
     heading = motion.heading_step_motion(motion.heading_step_gains(), duration=4.0)
     movie = {s: runs.poses(int(np.flatnonzero((runs.cases.scheme == s)
                                               & (runs.cases.delay == 16))[0]))
-             for s in ("camera", "eq5")}
+             for s in ("none", "predictor")}
     with tempfile.TemporaryDirectory() as folder:
         for name, make in (
                 ("heading step", lambda p: animate_heading_step(heading, p, ROBOT_PX, every=4)),

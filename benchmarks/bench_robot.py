@@ -8,7 +8,7 @@ record through ``VirtualRobot.run`` (2,222 samples), and the 15 s heading
 step of notebook 08 through ``runners.closed_loop`` on one robot (556
 samples), each the best of 3; then the gain sweep of notebook 08 (285 closed
 loops), which ``studies.robot_gain_sweep`` runs as one fleet batch
-(``fleet_loops.fleet_closed_loop``), beside the same 285 loops one at a time
+(``orientation.fleet_closed_loop``), beside the same 285 loops one at a time
 through ``closed_loop`` (estimated from the single-loop figure, or timed with
 ``--per-run``). The closed loop steps the robot through ``step_values``; the
 Series interface (``step``, ``true_pose``) is timed beside it, through a

@@ -81,3 +81,40 @@ def test_a_plain_install_finds_the_shipped_data(tmp_path):
     assert out[0].startswith(str(site)), "the installed copy, not the checkout"
     assert out[1] == str(site / "paperlib" / "data")
     assert out[2].endswith("['t', 'u1', 'u2', 'x', 'y', 'theta']")
+
+
+#: The layers of the README's picture: a room imports rooms of its layer or below.
+LAYERS = {"model": 0, "paper": 0, "signals": 0, "lazy": 0, "robot": 0, "datasets": 0,
+          "prediction": 1, "identify": 2, "orientation": 2, "position": 2, "studies": 3,
+          "figures": 4}
+#: Imports made at call time that the layering allows: RobotModel.predict runs the one
+#: k-step recursion of prediction.recursion.
+ALLOWED = {("model", "prediction")}
+
+
+def _imported_rooms(path):
+    parts = path.relative_to(PACKAGE).parts
+    package = ["paperlib", *parts[:-1]]
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package[:len(package) - node.level + 1]
+                target = base + (node.module.split(".") if node.module else [])
+                names = [target + [a.name] for a in node.names] if not node.module else [target]
+            elif (node.module or "").startswith("paperlib."):
+                names = [node.module.split(".")]
+            else:
+                continue
+            for name in names:
+                if len(name) > 1:
+                    yield name[1].removesuffix(".py")
+
+
+@pytest.mark.parametrize("path", [p for p in MODULES if p.parent != PACKAGE
+                                  or p.name != "__init__.py"], ids=_relative)
+def test_a_room_imports_only_its_layer_or_below(path):
+    parts = path.relative_to(PACKAGE).parts
+    room = parts[0].removesuffix(".py")
+    for other in _imported_rooms(path):
+        if other in LAYERS and other != room and (room, other) not in ALLOWED:
+            assert LAYERS[other] <= LAYERS[room], f"{room} (layer {LAYERS[room]}) imports {other}"
