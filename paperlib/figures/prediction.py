@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 import matplotlib.pyplot as plt
 from matplotlib.patches import Circle, FancyBboxPatch
 
+from .. import paper
 from .records import plot_field_view
 
 if TYPE_CHECKING:
@@ -40,7 +41,7 @@ def _arrow(ax, points, text=None, text_at=None, ha="center", va="bottom"):
         ax.text(*(text_at or points[0]), text, ha=ha, va=va, fontsize=8)
 
 
-def fig8(delay: int = 8) -> Figure:
+def fig8(delay: int = paper.DELAY) -> Figure:
     """Fig. 8: dead-time compensation by prediction, as a block diagram.
 
     The controller acts on the predictor's ``x(k+d), y(k+d), theta(k+d)``

@@ -23,13 +23,12 @@ The order of the paper's section 3:
    :func:`validation_residuals`, :func:`whiteness_summary` and
    :func:`prediction_error_vs_horizon` are the same checks as tables;
    :func:`validation_scores` and :func:`whiteness_table` compare several models
-   (module ``validation``: predictions and fit; module ``residuals``: the
-   residual tests).
+   (all in module ``validation``).
 6. :func:`delay_scan` and :func:`structure_scan` choose the delay and the
    structure by information criteria and validation error.
 
 One file per estimator family: ``least_squares`` (LS, ELS), ``iv``, ``pem``;
-``regressors``, ``delay``, ``sampling``, ``validation``, ``residuals``, ``selection``;
+``regressors``, ``delay``, ``sampling``, ``validation``, ``selection``;
 ``common`` holds the helpers they share. Defaults such as the delay come from
 :mod:`paperlib.paper`.
 """
@@ -40,29 +39,32 @@ from .iv import fit_iv, iv_instruments
 from .least_squares import COND_LIMIT, NOISE_TOL, fit_els, fit_ls, spr_margin, spr_margin_history
 from .pem import NOISE_MODELS, fit_pem, reflect_into_unit_circle
 from .regressors import arx_regressors, line_regressors
-from .residuals import (
-    ResidualCorrelations,
-    ljung_box,
-    normalised_autocorrelation,
-    residual_correlations,
-    validation_residuals,
-    whiteness_summary,
-    whiteness_table,
-)
 from .sampling import SamplingTimeCheck, sampling_time_check
 from .selection import (
-    ESTIMATORS,
+    SCAN_ESTIMATORS,
     arx_line_predict,
     delay_scan,
     fit_arx_line,
     information_criteria,
     structure_scan,
 )
-from .validation import fit_metrics, prediction_error_vs_horizon, validate, validation_scores
+from .validation import (
+    ResidualCorrelations,
+    fit_metrics,
+    ljung_box,
+    normalised_autocorrelation,
+    prediction_error_vs_horizon,
+    residual_correlations,
+    validate,
+    validation_residuals,
+    validation_scores,
+    whiteness_summary,
+    whiteness_table,
+)
 
 __all__ = [
     "COND_LIMIT",
-    "ESTIMATORS",
+    "SCAN_ESTIMATORS",
     "INPUT_FACTOR",
     "NA",
     "NOISE_MODELS",

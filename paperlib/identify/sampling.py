@@ -6,7 +6,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .common import check_count
-from .residuals import normalised_autocorrelation
+from .validation import normalised_autocorrelation
 
 __all__ = ["SamplingTimeCheck", "sampling_time_check"]
 

@@ -35,11 +35,13 @@ from .least_squares import fit_els, fit_ls
 from .pem import fit_pem
 from .regressors import input_factors, line_regressors
 
-__all__ = ["ESTIMATORS", "arx_line_predict", "delay_scan", "fit_arx_line", "information_criteria",
+__all__ = ["SCAN_ESTIMATORS", "arx_line_predict", "delay_scan", "fit_arx_line",
+           "information_criteria",
            "structure_scan"]
 
-#: Estimators :func:`delay_scan` can use, with the noise parameters each adds per line.
-ESTIMATORS: dict[str, tuple[Callable[..., RobotModel], int]] = {
+#: Estimators :func:`delay_scan` can use, each with the noise parameters it adds per line
+#: (the studies' table of estimators by name is :data:`paperlib.studies.ESTIMATORS`).
+SCAN_ESTIMATORS: dict[str, tuple[Callable[..., RobotModel], int]] = {
     "ls": (fit_ls, 0), "els": (fit_els, 2), "iv": (fit_iv, 0), "pem": (fit_pem, 2)}
 
 
@@ -99,7 +101,7 @@ def delay_scan(data: pd.DataFrame, delays: Iterable[int], method: str = "ls",
     delays : iterable of int
         Candidate delays ``d`` [samples], each >= 1.
     method : {"ls", "els", "iv", "pem"}
-        The estimator (:data:`ESTIMATORS`).
+        The estimator (:data:`SCAN_ESTIMATORS`).
     validation : pandas.DataFrame, optional
         A record the fit never saw; adds the ``horizon``-step prediction RMSE
         per line on it.
@@ -115,8 +117,8 @@ def delay_scan(data: pd.DataFrame, delays: Iterable[int], method: str = "ls",
         ``val_rmse_y`` [px], ``val_rmse_theta`` [rad]. The delay with the
         smallest ``bic`` is the suggested one (``attrs["suggested"]``).
     """
-    if method not in ESTIMATORS:
-        raise ValueError(f"method must be one of {list(ESTIMATORS)}, got {method!r}.")
+    if method not in SCAN_ESTIMATORS:
+        raise ValueError(f"method must be one of {list(SCAN_ESTIMATORS)}, got {method!r}.")
     clean = validate_data(data)
     delays = [check_count(d, "every delay", 1) for d in delays]
     if not delays:
@@ -124,7 +126,7 @@ def delay_scan(data: pd.DataFrame, delays: Iterable[int], method: str = "ls",
     for d in delays:
         check_delay(d, len(clean))
     horizon = check_count(horizon, "horizon", 1)
-    fit, q = ESTIMATORS[method]
+    fit, q = SCAN_ESTIMATORS[method]
     first = max(NA, max(delays))              # rows every candidate has residuals for
     rows = []
     for d in delays:
