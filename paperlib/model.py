@@ -275,7 +275,7 @@ class RobotModel:
         rows = np.arange(first, n)
         origin = rows - horizon                      # last measurement used
         # the recursion of section 5 (imported here: paperlib.prediction imports this module)
-        from .prediction.recursion import input_term, line_recursion
+        from .prediction.kstep import input_term, line_recursion
 
         now = np.stack([measured[c][origin] for c in OUTPUTS])      # lines x columns
         prev = np.stack([measured[c][origin - 1] for c in OUTPUTS])

@@ -88,7 +88,7 @@ LAYERS = {"model": 0, "paper": 0, "signals": 0, "lazy": 0, "robot": 0, "datasets
           "prediction": 1, "identify": 2, "orientation": 2, "position": 2, "studies": 3,
           "figures": 4}
 #: Imports made at call time that the layering allows: RobotModel.predict runs the one
-#: k-step recursion of prediction.recursion.
+#: k-step recursion of prediction.kstep.
 ALLOWED = {("model", "prediction")}
 
 
@@ -118,3 +118,11 @@ def test_a_room_imports_only_its_layer_or_below(path):
     for other in _imported_rooms(path):
         if other in LAYERS and other != room and (room, other) not in ALLOWED:
             assert LAYERS[other] <= LAYERS[room], f"{room} (layer {LAYERS[room]}) imports {other}"
+
+
+@pytest.mark.parametrize("package", ["paperlib.datasets", "paperlib.studies"])
+def test_the_command_lines_run_as_modules(package):
+    out = subprocess.run([sys.executable, "-m", package, "--help"], capture_output=True,
+                         text=True, cwd=ROOT)
+    assert out.returncode == 0, out.stderr
+    assert f"python -m {package}" in out.stdout

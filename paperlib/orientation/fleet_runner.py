@@ -9,7 +9,7 @@ VirtualRobot for ``N`` (loop, seed) trials at once: one robot of one
 The fleet reproduces the single robot bit for bit (``tests/test_fleet.py``)
 and the controller and observer are elementwise over the trials, so trial
 ``i`` is ``closed_loop(VirtualRobot(params, seed=seeds[i]), ...)`` with
-its own gains; ``tests/test_fleet_loops.py`` checks it, and says where the
+its own gains; ``tests/test_fleet_runner.py`` checks it, and says where the
 two part by a rounding error.
 
 Why: the robot's physics is 27 integration steps per control sample in

@@ -2,7 +2,7 @@
 and the steady-state Kalman filter. It stands below the orientation loop,
 which uses it.
 
-- :mod:`~paperlib.prediction.recursion`: the k-step recursion of the lines of
+- :mod:`~paperlib.prediction.kstep`: the k-step recursion of the lines of
   eq. (4) (the one implementation every predictor calls), its closed form for
   the theta line (:func:`predictor_coefficients`) and the theta line in the
   loop signal ``u`` (:func:`channel_terms`);
@@ -22,7 +22,7 @@ from .kalman import (
     equation_noise_std,
     steady_state_gain,
 )
-from .recursion import channel_terms, input_term, line_recursion, predictor_coefficients
+from .kstep import channel_terms, input_term, line_recursion, predictor_coefficients
 from .recursive import RecursivePredictor, noise_gain, predict_record
 
 __all__ = [

@@ -32,7 +32,7 @@ from numpy.typing import ArrayLike
 from ..datasets.schema import validate_data
 from ..model import OUTPUTS, PAPER_MODEL, RobotModel
 from ..robot import DEFAULT_PARAMS, RobotParams
-from .recursion import channel_terms
+from .kstep import channel_terms
 from .recursive import RecursivePredictor
 
 __all__ = ["ObserverPredictor", "ThetaObserver", "camera_noise_std", "equation_noise_std",

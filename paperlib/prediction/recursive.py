@@ -10,7 +10,7 @@ input::
     f_k     = (b1 u1_{k+1-d} + b2 u2_{k+1-d}) * factor_k
 
 where ``factor_k`` is ``cos(theta_k)`` for ``x``, ``sin(theta_k)`` for ``y``
-and 1 for ``theta`` (:mod:`paperlib.prediction.recursion`). Time line of one
+and 1 for ``theta`` (:mod:`paperlib.prediction.kstep`). Time line of one
 control sample ``k``: the measurement ``z_k`` arrives,
 :meth:`RecursivePredictor.update` takes it with the command pair sent at
 sample ``k - 1``; :meth:`RecursivePredictor.predict` returns the outputs
@@ -33,7 +33,7 @@ from numpy.typing import ArrayLike
 
 from ..datasets.schema import validate_data
 from ..model import OUTPUTS, PAPER_MODEL, RobotModel
-from .recursion import channel_terms, input_term, line_recursion
+from .kstep import channel_terms, input_term, line_recursion
 
 __all__ = ["RecursivePredictor", "noise_gain", "predict_record"]
 

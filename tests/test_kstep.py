@@ -1,4 +1,4 @@
-"""The k-step recursion of section 5 (paperlib.prediction.recursion) and the layering of
+"""The k-step recursion of section 5 (paperlib.prediction.kstep) and the layering of
 paperlib.prediction below the orientation loop."""
 
 import subprocess
