@@ -125,6 +125,16 @@ class RobotModel:
 
         Estimation results (stderr, residuals, noise, history) are dropped,
         since they no longer describe the changed model.
+
+        Parameters
+        ----------
+        **changes : object
+            Fields to replace, by name; ``method`` defaults to ``"modified"``.
+
+        Returns
+        -------
+        RobotModel
+            A new model; ``self`` is unchanged.
         """
         base = dict(stderr=None, residuals=None, noise=None, history=None, method="modified")
         base.update(changes)
@@ -282,6 +292,20 @@ class RobotModel:
         a1, a2, b1, b2 = (row[:, None] for row in self.coefficients[list(OUTPUTS)].to_numpy())
 
         def forcing(j, state):
+            """Input term of step ``j`` from the recorded inputs ``u_{m-d}``.
+
+            Parameters
+            ----------
+            j : int
+                Step of the recursion [samples], ``1 .. horizon``.
+            state : numpy.ndarray, shape (3, len(rows))
+                Predicted ``x, y`` [px] and ``theta`` [rad] the step starts from.
+
+            Returns
+            -------
+            numpy.ndarray, shape (3, len(rows))
+                The input term of the x, y [px] and theta [rad] lines.
+            """
             lagged = origin + j - self.delay         # index of u_{m-d}, m = origin + j
             return input_term((b1, b2), (u1[lagged], u2[lagged]), state[OUTPUTS.index("theta")],
                               OUTPUTS)
@@ -310,6 +334,12 @@ class RobotModel:
 
         The paper takes ``u1 = u / b1T`` and ``u2 = u / b2T`` (with eq. 5:
         ``u1 = -u/0.0063``, ``u2 = u/0.0065``), so each wheel contributes ``u``.
+
+        Returns
+        -------
+        w1, w2 : float
+            ``1 / b1`` and ``1 / b2`` of the theta line [command units per rad];
+            raises ValueError if either coefficient is zero.
         """
         b1, b2 = self.coefficients.loc[["b1", "b2"], "theta"]
         if b1 == 0 or b2 == 0:
@@ -318,7 +348,14 @@ class RobotModel:
         return 1.0 / b1, 1.0 / b2
 
     def theta_gain(self) -> float:
-        """Gain K of the single-input orientation channel, eq. (6): ``b1 w1 + b2 w2``."""
+        """Gain K of the single-input orientation channel, eq. (6): ``b1 w1 + b2 w2``.
+
+        Returns
+        -------
+        float
+            ``K`` (dimensionless: ``u`` is in [rad] once scaled by the weights);
+            2 up to rounding, since :meth:`theta_input_weights` are ``1 / b1, 1 / b2``.
+        """
         b1, b2 = self.coefficients.loc[["b1", "b2"], "theta"]
         w1, w2 = self.theta_input_weights()
         return float(b1 * w1 + b2 * w2)
@@ -361,6 +398,14 @@ class RobotModel:
         The same coefficients without python-control, for computations that
         need only the polynomials (e.g.
         :func:`paperlib.orientation.stability.loop_critical_gain`).
+
+        Parameters
+        ----------
+        extra_delay : int
+            Samples of pure delay [samples] added to the model's own delay (whole, >= 0).
+        single_input : bool
+            True: the single-input channel from ``u``; False: the numerators from
+            ``u1`` and ``u2`` separately.
 
         Returns
         -------

@@ -167,7 +167,7 @@ def test_the_amplitude_study_can_fit_the_noise_free_record_by_els():
     row = table.query("method == 'noise-free-els'").iloc[0]
     assert row["seed"] == -1
     assert row["speed_gain"] == pytest.approx(studies.speed_gain(
-        studies.ESTIMATORS["els"](record).coefficients))
+        identify.ESTIMATORS["els"](record).coefficients))
 
 
 def test_stored_or_run_reads_the_stored_table_only_for_its_stored_arguments():

@@ -13,6 +13,7 @@ from paperlib.prediction import (
     RecursivePredictor,
     ThetaObserver,
     channel_terms,
+    default_horizon,
     line_recursion,
     predictor_coefficients,
     steady_state_gain,
@@ -79,6 +80,15 @@ def test_line_recursion_per_column_horizons_pick_each_column_at_its_step():
             c_now, c_prev = a1[:, 0] * c_now + a2[:, 0] * c_prev + 0.1 * j, c_now
         np.testing.assert_array_equal(got[:, col], c_now)
     np.testing.assert_array_equal(line_recursion(a1, a2, now, prev, forcing, 0), now)
+
+
+def test_default_horizon_is_dm_minus_one_everywhere_and_zero_for_one_sample():
+    assert default_horizon(PAPER_MODEL.delay) == PAPER_MODEL.delay - 1
+    assert isinstance(default_horizon(9), int) and default_horizon(1) == 0
+    np.testing.assert_array_equal(default_horizon(np.array([1, 8, 9])), [0, 7, 8])
+    # the online predictor keeps at least one step; the loop's rule allows 0
+    assert RecursivePredictor(PAPER_MODEL.with_changes(delay=1)).horizon.tolist() == [1]
+    assert RecursivePredictor(PAPER_MODEL).horizon.tolist() == [PAPER_MODEL.delay - 1]
 
 
 def test_batch_filter_is_update_at_every_sample():

@@ -104,7 +104,7 @@ def test_make_cases_owns_the_defaults_and_the_horizon_rule():
     assert (table["true_delay"] == PAPER_MODEL.delay).all() and (table["ki"] == 0).all()
     given = case_tables.make_cases(PAPER_MODEL, kp=0.1, scheme=["none", "predictor"], horizon=3)
     assert list(given["horizon"]) == [0, 3]
-    np.testing.assert_array_equal(controller.default_horizon(["smith", "none"], [9, 9]), [8, 0])
+    np.testing.assert_array_equal(controller.scheme_horizon(["smith", "none"], [9, 9]), [8, 0])
     with pytest.raises(ValueError, match="kp"):
         case_tables.make_cases(PAPER_MODEL, scheme="none")
     with pytest.raises(ValueError, match="one length"):

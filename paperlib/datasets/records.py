@@ -49,10 +49,10 @@ if TYPE_CHECKING:
     import os
     from collections.abc import Sequence
 
-__all__ = ["DESCRIPTIONS", "FORMATS", "GENERATORS", "NAMES", "UNITS", "WAYPOINTS",
-           "DatasetNotFoundError", "check", "generate", "load", "main", "metadata",
-           "prbs_identification", "read", "step_response", "to_csv_bytes", "validation_trajectory",
-           "write"]
+__all__ = ["DESCRIPTIONS", "FORMATS", "GENERATORS", "NAMES", "PRBS_AMPLITUDE", "PRBS_HOLD",
+           "PRBS_SAMPLES", "UNITS", "WAYPOINTS", "DatasetNotFoundError", "check", "generate",
+           "load", "main", "metadata", "prbs_identification", "read", "step_response",
+           "to_csv_bytes", "validation_trajectory", "write"]
 
 #: Names of the shipped datasets, in the order they are generated.
 NAMES = ("step_response", "prbs_identification", "validation_trajectory")
@@ -66,6 +66,12 @@ FORMATS = ("%.3f", "%d", "%d", "%d", "%d", "%.6f")
 #: Way-points of the validation trajectory [px], visited in order.
 WAYPOINTS = ((300, 60), (300, 170), (80, 170), (190, 60), (60, 60), (180, 180), (320, 110),
              (120, 110))
+#: Length of the shipped PRBS record ``prbs_identification`` [samples] (97.2 s).
+PRBS_SAMPLES = 3600
+#: PRBS level of the shipped record, on both wheels [command units].
+PRBS_AMPLITUDE = 10.0
+#: Samples each PRBS bit of the shipped record is held (3 x 27 ms).
+PRBS_HOLD = 3
 
 
 class DatasetNotFoundError(DataError, FileNotFoundError):
@@ -104,8 +110,9 @@ def step_response(params: RobotParams | None = None, seed: int = 3, amplitude: f
     return _with_collisions(robot.run(u, u, initial=_pose(initial)), robot)
 
 
-def prbs_identification(params: RobotParams | None = None, seed: int = 1, n: int = 3600,
-                        amplitude: float = 10.0, hold: int = 3,
+def prbs_identification(params: RobotParams | None = None, seed: int = 1,
+                        n: int = PRBS_SAMPLES, amplitude: float = PRBS_AMPLITUDE,
+                        hold: int = PRBS_HOLD,
                         initial: tuple[float, float, float] | None = None) -> pd.DataFrame:
     """A PRBS on both wheels, like Fig. 5, for fitting eq. (4).
 
@@ -122,11 +129,11 @@ def prbs_identification(params: RobotParams | None = None, seed: int = 1, n: int
         Seed of the camera noise and of ``u1``'s PRBS; ``u2`` uses ``seed + 100``
         (the same sequence, shifted).
     n : int
-        Number of samples (3600 = 97.2 s).
+        Number of samples (:data:`PRBS_SAMPLES`, 3600 = 97.2 s).
     amplitude : float
-        PRBS level [command units].
+        PRBS level [command units] (:data:`PRBS_AMPLITUDE`, 10).
     hold : int
-        Samples each PRBS bit is held.
+        Samples each PRBS bit is held (:data:`PRBS_HOLD`, 3).
     initial : tuple of float, optional
         Initial ``x, y`` [px], ``theta`` [rad]; the middle of the field, heading 0,
         when omitted.

@@ -24,10 +24,13 @@ if TYPE_CHECKING:
 __all__ = ["animate_heading_step", "animate_path", "plot_heading_step_filmstrip",
            "plot_path_filmstrip"]
 
-#: the three poses drawn for each robot: style of the square
+#: the three poses drawn for each robot: style of the square. The camera's pose has the
+#: colour of the scheme fed with it ("none"), the ghost that of the predictor, as in
+#: :data:`paperlib.figures.common.SCHEME_STYLE`.
 _POSES = {"true": dict(facecolor="0.75", edgecolor="k", fill=True, linewidth=1.0),
-          "measured": dict(edgecolor="C3", linewidth=1.2),
-          "ghost": dict(edgecolor="C0", linewidth=1.2, linestyle="--")}
+          "measured": dict(edgecolor=SCHEME_STYLE["none"]["color"], linewidth=1.2),
+          "ghost": dict(edgecolor=SCHEME_STYLE["predictor"]["color"], linewidth=1.2,
+                        linestyle="--")}
 _POSE_LABELS = {"true": "true pose", "measured": "camera (late, noisy)",
                 "ghost": "predicted (ghost)"}
 
@@ -56,6 +59,15 @@ class _Robots:
         self.artists = [a for _, parts in self.parts for pair in parts.values() for a in pair]
 
     def move(self, k):
+        """Put every square and heading tick at its pose of sample ``k``.
+
+        A pose with a non-finite entry hides its square and tick.
+
+        Parameters
+        ----------
+        k : int
+            Sample index [samples]; past a source's end its last pose is shown.
+        """
         for source, parts in self.parts:
             for kind, (square, tick) in parts.items():
                 pose = source[kind][min(k, len(source[kind]) - 1)]
@@ -101,6 +113,13 @@ def _heading_figure(motion, robot_px, zoom_px):
     clock = fig.text(0.02, 0.965, "", fontsize=8)
 
     def draw(k):
+        """Draw frame ``k``: robots at sample ``k``, traces up to it, the clock [s].
+
+        Parameters
+        ----------
+        k : int
+            Sample index [samples].
+        """
         robots.move(k)
         for line, m in lines:
             line.set_data(m["t"][:k + 1], m["true"][:k + 1, 2])
@@ -218,6 +237,13 @@ def _path_figure(panels, waypoints, start, field_px, robot_px, view_px):
     clock = fig.text(0.01, 0.95, "", fontsize=7)
 
     def draw(k):
+        """Draw frame ``k``: robots at sample ``k``, paths up to it, the clock [s].
+
+        Parameters
+        ----------
+        k : int
+            Sample index [samples].
+        """
         robots.move(k)
         for trace, source in traces:
             trace.set_data(source["true"][:k + 1, 0], source["true"][:k + 1, 1])
@@ -324,6 +350,17 @@ class _BlittingPillowWriter(PillowWriter):
         self._moving = moving
 
     def setup(self, fig, outfile, dpi=None):
+        """Set up the writer, then render the static background once.
+
+        Parameters
+        ----------
+        fig : matplotlib.figure.Figure
+            The figure to animate.
+        outfile : path-like
+            The GIF to write.
+        dpi : float, optional
+            Resolution [dots per inch]; default the figure's.
+        """
         super().setup(fig, outfile, dpi=dpi)
         fig.set_dpi(self.dpi)
         for artist in self._moving:

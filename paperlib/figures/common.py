@@ -14,8 +14,10 @@ if TYPE_CHECKING:
 
     from matplotlib.figure import Figure
 
-__all__ = ["SAVE_DPI", "SCHEME_STYLE", "save", "scheme_style", "set_style"]
+__all__ = ["AXIS_LABELS", "SAVE_DPI", "SCHEME_STYLE", "save", "scheme_style", "set_style"]
 
+#: Axis label of each output of the data schema, with its unit.
+AXIS_LABELS = {"x": "x [px]", "y": "y [px]", "theta": r"$\theta$ [rad]"}
 #: Resolution of the PNG files written to figures/.
 SAVE_DPI = 120
 

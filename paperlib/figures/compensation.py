@@ -10,6 +10,8 @@ import matplotlib.ticker as mticker
 import numpy as np
 import pandas as pd
 
+from .. import paper
+from ..orientation.metrics import SETTLING_BAND
 from .common import SCHEME_STYLE, scheme_style
 
 if TYPE_CHECKING:
@@ -27,7 +29,8 @@ def _style(scheme: str) -> tuple[str, str, str]:
     return style["marker"], style["color"], style["legend"]
 
 
-def fig10(runs: Mapping[str, pd.DataFrame], column: str = "theta", t_max: float = 15.0,
+def fig10(runs: Mapping[str, pd.DataFrame], column: str = "theta",
+          t_max: float = paper.STEP_DURATION_S,
           zoom: float | None = 2.0, ylim: tuple[float, float] = (-0.2, 1.2),
           title: str | None = None) -> Figure:
     """Fig. 10: heading steps of the PI loops, with a zoom on the first seconds.
@@ -42,7 +45,8 @@ def fig10(runs: Mapping[str, pd.DataFrame], column: str = "theta", t_max: float 
         What to draw: ``"theta"`` (the camera's measurement, as in the paper)
         or ``"theta_true"``.
     t_max : float
-        Right end of the full panel [s] (paper: 15 s).
+        Right end of the full panel [s] (default the paper's 15 s step,
+        :data:`paperlib.paper.STEP_DURATION_S`).
     zoom : float or None
         Length of the zoomed panel [s]; None for the full panel only.
     ylim : tuple of float
@@ -136,7 +140,7 @@ def plot_response_panels(panels: Mapping[str, Mapping[str, tuple[ArrayLike, Arra
     return fig
 
 
-def plot_settling_vs_noise(table: pd.DataFrame, band: float = 0.05) -> Figure:
+def plot_settling_vs_noise(table: pd.DataFrame, band: float = SETTLING_BAND) -> Figure:
     """Median 5 % settling time on the robot against the camera's heading noise, with the range.
 
     Parameters
@@ -146,7 +150,8 @@ def plot_settling_vs_noise(table: pd.DataFrame, band: float = 0.05) -> Figure:
         ``min``, ``max`` of the settling time over the seeds [s] (``inf``
         for a run that never settles: drawn at the top of the axis).
     band : float
-        Settling band, for the axis label only.
+        Settling band, for the axis label only (default
+        :data:`paperlib.orientation.metrics.SETTLING_BAND`, 5 %).
 
     Returns
     -------

@@ -13,6 +13,7 @@ from matplotlib.ticker import MaxNLocator
 
 from .. import paper
 from ..model import OUTPUTS
+from .common import AXIS_LABELS
 from .records import plot_record_panels
 
 if TYPE_CHECKING:
@@ -29,7 +30,6 @@ if TYPE_CHECKING:
 __all__ = ["fig4", "fig5", "plot_dead_time_zoom", "plot_els_convergence", "plot_open_closed_loop",
            "plot_prbs_vs_step_spectra", "plot_residual_tests", "plot_sampling_time"]
 
-_LABELS = {"x": "x [px]", "y": "y [px]", "theta": r"$\theta$ [rad]"}
 
 
 def _mark_dead_time(ax: Axes, step_time: float, dead_time: float, text: bool = True) -> None:
@@ -112,7 +112,7 @@ def plot_dead_time_zoom(data: pd.DataFrame, dead_time: float, column: str = "x",
     ax.plot(shown["t"], dev, "o-", markersize=3, label=f"{column} - pre-step mean")
     _mark_dead_time(ax, float(data["t"].iloc[start]), dead_time)
     ax.set_xlabel("t [s]")
-    ax.set_ylabel(f"deviation of {_LABELS.get(column, column)}")
+    ax.set_ylabel(f"deviation of {AXIS_LABELS.get(column, column)}")
     ax.legend(loc="lower left")
     ax.set_xlim(0, t_max)
     return fig

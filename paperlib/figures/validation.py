@@ -11,6 +11,7 @@ import numpy as np
 from matplotlib.ticker import NullFormatter
 
 from ..model import OUTPUTS
+from .common import AXIS_LABELS
 
 if TYPE_CHECKING:
     from collections.abc import Mapping
@@ -23,7 +24,6 @@ if TYPE_CHECKING:
 __all__ = ["plot_considerations", "plot_free_run_comparison", "plot_monte_carlo",
            "plot_whiteness_panels"]
 
-_LABELS = {"x": "x [px]", "y": "y [px]", "theta": r"$\theta$ [rad]"}
 
 
 def plot_free_run_comparison(data: pd.DataFrame, runs: Mapping[str, pd.DataFrame],
@@ -52,7 +52,7 @@ def plot_free_run_comparison(data: pd.DataFrame, runs: Mapping[str, pd.DataFrame
         for k, (name, run) in enumerate(runs.items()):
             ax.plot(t, run[c].to_numpy()[keep], ("--", ":", "-.", "--")[k % 4],
                     color=f"C{k}", linewidth=1.1, label=f"{name} free run")
-        ax.set_ylabel(_LABELS[c])
+        ax.set_ylabel(AXIS_LABELS[c])
     axes[0].legend(loc="upper left", ncol=len(runs) + 1)
     axes[-1].set_xlabel("t [s]")
     fig.align_ylabels(axes)

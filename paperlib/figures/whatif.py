@@ -323,6 +323,7 @@ def interactive_panel(model: RobotModel, kp: float = 0.015, ki: float = 0.0,
     import ipywidgets as w
     from IPython.display import display
 
+    from ..prediction import default_horizon
     from .picture_box import RUN_TO_MOVE, PictureBox
 
     d = model.delay
@@ -335,7 +336,7 @@ def interactive_panel(model: RobotModel, kp: float = 0.015, ki: float = 0.0,
         "ki": w.FloatSlider(ki, min=0.0, max=0.02, step=0.0001, readout_format=".4f",
                             description="Ki [u/rad/sample]", style=style),
         "predictor": w.Checkbox(predictor, description="predictor"),
-        "horizon": w.IntSlider(d - 1, 0, 3 * d, description="horizon", style=style),
+        "horizon": w.IntSlider(default_horizon(d), 0, 3 * d, description="horizon", style=style),
         "gain_error": w.FloatSlider(gain_error, min=-0.5, max=0.5, step=0.05,
                                     description="model gain error", style=style),
     }
@@ -353,6 +354,13 @@ def interactive_panel(model: RobotModel, kp: float = 0.015, ki: float = 0.0,
             w.HBox([controls["predictor"], controls["gain_error"]])]
 
     def picture():
+        """The figure at the sliders' current settings, which its title lists.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            :func:`plot_response_and_locus` of the current settings, with a suptitle.
+        """
         settings = {name: c.value for name, c in controls.items()}
         fig = plot_response_and_locus(wi.loop_response_and_poles(model, **settings))
         shown = (f"D = {settings['true_delay']}, Dm = {settings['assumed_delay']}, "

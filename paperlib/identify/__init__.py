@@ -41,11 +41,12 @@ from .pem import NOISE_MODELS, fit_pem, reflect_into_unit_circle
 from .regressors import arx_regressors, line_regressors
 from .sampling import SamplingTimeCheck, sampling_time_check
 from .selection import (
-    SCAN_ESTIMATORS,
+    ESTIMATORS,
     arx_line_predict,
     delay_scan,
     fit_arx_line,
     information_criteria,
+    noise_parameters,
     structure_scan,
 )
 from .validation import (
@@ -64,7 +65,7 @@ from .validation import (
 
 __all__ = [
     "COND_LIMIT",
-    "SCAN_ESTIMATORS",
+    "ESTIMATORS",
     "INPUT_FACTOR",
     "NA",
     "NOISE_MODELS",
@@ -83,6 +84,7 @@ __all__ = [
     "fit_metrics",
     "fit_pem",
     "information_criteria",
+    "noise_parameters",
     "iv_instruments",
     "line_regressors",
     "ljung_box",

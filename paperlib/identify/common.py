@@ -6,13 +6,11 @@ implementation; none of it is part of the :mod:`paperlib.identify` face
 except :data:`NA` and :data:`INPUT_FACTOR`.
 """
 
-from collections.abc import Sequence
 
 import numpy as np
 import pandas as pd
 from numpy.typing import ArrayLike
 
-from .. import lazy
 from ..datasets.schema import DataError, check_delay, sampling_time, validate_data
 
 #: Lagged outputs in every line of eq. (4).
@@ -23,8 +21,8 @@ INPUT_FACTOR = {"x": "cos(theta[k-1])", "y": "sin(theta[k-1])", "theta": "1"}
 EXCITE = ("excite both inputs independently, e.g. with paperlib.signals.prbs(n, amplitude, "
           "seed=...) using a different seed for u1 and u2")
 
-__all__ = ["EXCITE", "INPUT_FACTOR", "NA", "as_frame", "check_count", "column_names", "lfilter",
-           "lfiltic", "prepare_fit"]
+__all__ = ["EXCITE", "INPUT_FACTOR", "NA", "as_frame", "check_count", "column_names",
+           "prepare_fit"]
 
 
 def check_count(value: float, name: str, minimum: int) -> int:
@@ -140,46 +138,3 @@ def as_frame(values: pd.DataFrame | ArrayLike, name: str) -> pd.DataFrame:
     if arr.ndim != 2:
         raise ValueError(f"{name} must be 1-D or 2-D, got shape {arr.shape}.")
     return pd.DataFrame(arr)
-
-
-def lfilter(b: ArrayLike, a: ArrayLike, x: ArrayLike,
-            **kwargs: object) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
-    """:func:`scipy.signal.lfilter`, imported on first use (its import costs seconds).
-
-    Parameters
-    ----------
-    b, a : array_like
-        Numerator and denominator of the filter in ``q^-1``.
-    x : array_like
-        The signal (any units).
-    **kwargs
-        Passed on (``axis``, ``zi``).
-
-    Returns
-    -------
-    numpy.ndarray or tuple
-        As :func:`scipy.signal.lfilter`.
-    """
-    signal = lazy.scipy_signal()
-
-    return signal.lfilter(b, a, x, **kwargs)
-
-
-def lfiltic(b: ArrayLike, a: ArrayLike, y: Sequence[float] | np.ndarray) -> np.ndarray:
-    """:func:`scipy.signal.lfiltic`, imported on first use.
-
-    Parameters
-    ----------
-    b, a : array_like
-        Numerator and denominator of the filter in ``q^-1``.
-    y : array_like
-        Past outputs, most recent first (``y[-1], y[-2], ...``).
-
-    Returns
-    -------
-    numpy.ndarray
-        The initial state for :func:`lfilter` (``zi``).
-    """
-    signal = lazy.scipy_signal()
-
-    return signal.lfiltic(b, a, y=y)

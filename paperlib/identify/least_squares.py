@@ -62,7 +62,16 @@ class _LineSolver:
         self.m_inv = velocity_map(p, na)
 
     def set_noise(self, residual):
-        """Write the lagged residuals e[k-1..k-q] (zero before the first row)."""
+        """Write the lagged residuals e[k-1..k-q] (zero before the first row).
+
+        Also updates the matching rows and columns of the Gram matrix in place.
+
+        Parameters
+        ----------
+        residual : numpy.ndarray
+            Residual of the previous iteration, shape ``(n,)``, in the units of the
+            line ([px] for x and y, [rad] for theta).
+        """
         p, q, a = self.p, self.q, self.a
         for j in range(1, q + 1):
             a[j:, p + j] = residual[:-j]
@@ -78,6 +87,26 @@ class _LineSolver:
         factor and scale, condition number); raises :class:`_RankError`
         when the scaled regressors are numerically rank-deficient. The
         residual is written into a buffer the next call reuses.
+
+        Parameters
+        ----------
+        q_active : int
+            Number of lagged-residual (noise) columns to include, ``0 <= q_active <= q``.
+        refine : bool, default True
+            Apply one step of iterative refinement (corrected semi-normal equations).
+
+        Returns
+        -------
+        gamma : numpy.ndarray
+            Coefficients, shape ``(p + q_active,)``: the ``p`` process coefficients in
+            the velocity basis, then the noise coefficients ``c1..c_q_active``.
+        residual : numpy.ndarray
+            Equation error ``target - A gamma``, shape ``(n,)`` (a reused buffer).
+        chol : tuple
+            ``(factor, s)``: the :func:`scipy.linalg.cho_factor` result of the scaled
+            Gram matrix and the scale vector ``s`` (shape ``(p + q_active,)``).
+        cond : float
+            Condition number of the column-scaled regressors (dimensionless).
         """
         p = self.p
         idx = np.r_[np.arange(p), p + 1 + np.arange(q_active)]
@@ -109,11 +138,42 @@ class _LineSolver:
         return gamma, residual, (factor, s), cond
 
     def process_coefficients(self, gamma):
-        """Coefficients a1..a_na, b1, b2, ... of the original regressors."""
+        """Coefficients a1..a_na, b1, b2, ... of the original regressors.
+
+        Parameters
+        ----------
+        gamma : numpy.ndarray
+            Coefficients from :meth:`solve`; only the first ``p`` (process) are used.
+
+        Returns
+        -------
+        numpy.ndarray
+            The ``p`` process coefficients mapped back from the velocity basis to
+            ``y[k-1..k-na]`` and the inputs.
+        """
         return from_velocity(gamma[:self.p], self.na)
 
     def stderr(self, residual, chol, q_active):
-        """Standard errors sqrt(diag(sigma^2 (Phi^T Phi)^-1)), process and noise parts."""
+        """Standard errors sqrt(diag(sigma^2 (Phi^T Phi)^-1)), process and noise parts.
+
+        Parameters
+        ----------
+        residual : numpy.ndarray
+            Equation error from :meth:`solve`, shape ``(n,)``.
+        chol : tuple
+            ``(factor, s)`` from :meth:`solve`.
+        q_active : int
+            Number of noise columns used in that solve.
+
+        Returns
+        -------
+        stderr : numpy.ndarray
+            Standard errors, shape ``(p + q_active,)``, of the process coefficients
+            (in the original basis) then the noise coefficients.
+        sigma : float
+            Residual standard deviation ``sqrt(||e||^2 / (n - p - q_active))``, in the
+            units of the line ([px] or [rad]).
+        """
         factor, s = chol
         k = self.p + q_active
         dof = self.n - k

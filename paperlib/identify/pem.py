@@ -36,7 +36,7 @@ from numpy.typing import ArrayLike
 
 from .. import lazy, paper
 from ..model import COEFFICIENT_NAMES, OUTPUTS, RobotModel
-from .common import NA, check_count, lfilter, lfiltic, prepare_fit
+from .common import NA, check_count, prepare_fit
 from .least_squares import fit_els
 from .regressors import (
     from_velocity,
@@ -105,8 +105,8 @@ def simulate_line(phi: np.ndarray, beta: ArrayLike, na: int = NA) -> np.ndarray:
     beta = np.asarray(beta, dtype=float)
     a = np.r_[1.0, -beta[:na]]
     drive = phi[:, na:] @ beta[na:phi.shape[1]]
-    zi = lfiltic([1.0], a, phi[0, :na])
-    yhat, _ = lfilter([1.0], a, drive, zi=zi)
+    zi = lazy.scipy_signal().lfiltic([1.0], a, phi[0, :na])
+    yhat, _ = lazy.scipy_signal().lfilter([1.0], a, drive, zi=zi)
     return yhat
 
 
@@ -155,29 +155,87 @@ class _ArmaxLine:
         self.p = phi.shape[1]
 
     def start(self, beta, c):
+        """The solver's starting point from original-basis coefficients.
+
+        Parameters
+        ----------
+        beta : array_like, shape (p,)
+            Process coefficients ``a1..a_na, b..`` on the original regressors.
+        c : array_like, shape (q,)
+            Noise coefficients ``c1..cq`` (dimensionless).
+
+        Returns
+        -------
+        numpy.ndarray, shape (p + q,)
+            ``beta`` in the velocity basis, followed by ``c``.
+        """
         return np.r_[to_velocity(beta), c]
 
     def beta(self, x):
+        """The process coefficients on the original regressors.
+
+        Parameters
+        ----------
+        x : numpy.ndarray, shape (p + q,)
+            Solver parameters (velocity-basis process coefficients, then ``c1..cq``).
+
+        Returns
+        -------
+        numpy.ndarray, shape (p,)
+            ``a1..a_na, b..`` (the noise part of ``x`` is ignored).
+        """
         return from_velocity(x[:self.p], offset_first=False)
 
     def _c(self, x):
         return reflect_into_unit_circle(np.r_[1.0, x[self.p:]])
 
     def residual(self, x):
+        """Prediction errors ``C(q)^-1 (target - basis x_p)`` of the line.
+
+        Parameters
+        ----------
+        x : numpy.ndarray, shape (p + q,)
+            Solver parameters; ``C`` is reflected into the unit circle first.
+
+        Returns
+        -------
+        numpy.ndarray, shape (n,)
+            One prediction error per regressor row, in the units of the line
+            ([px] for x and y, [rad] for theta).
+        """
         w = self.target - self.basis @ x[:self.p]
-        return lfilter([1.0], self._c(x), w)
+        return lazy.scipy_signal().lfilter([1.0], self._c(x), w)
 
     def jacobian(self, x):
+        """Derivatives of :meth:`residual` with respect to ``x``.
+
+        Parameters
+        ----------
+        x : numpy.ndarray, shape (p + q,)
+            Solver parameters.
+
+        Returns
+        -------
+        numpy.ndarray, shape (n, p + q)
+            ``d residual / d x``: the filtered basis columns, then the filtered
+            lagged prediction errors for ``c1..cq``.
+        """
         c = self._c(x)
-        eps = lfilter([1.0], c, self.target - self.basis @ x[:self.p])
+        eps = lazy.scipy_signal().lfilter([1.0], c, self.target - self.basis @ x[:self.p])
         jac = np.empty((len(eps), self.p + self.q))
-        jac[:, :self.p] = -lfilter([1.0], c, self.basis, axis=0)
+        jac[:, :self.p] = -lazy.scipy_signal().lfilter([1.0], c, self.basis, axis=0)
         for j in range(1, self.q + 1):
-            jac[:, self.p + j - 1] = -lfilter([1.0], c, _lagged(eps, j))
+            jac[:, self.p + j - 1] = -lazy.scipy_signal().lfilter([1.0], c, _lagged(eps, j))
         return jac
 
     def covariance_map(self):
-        """d(beta, c)/d(x): the linear map from the solved parameters to the reported ones."""
+        """d(beta, c)/d(x): the linear map from the solved parameters to the reported ones.
+
+        Returns
+        -------
+        numpy.ndarray, shape (p + q, p + q)
+            Identity except the process block, which is the velocity-to-original map.
+        """
         t = np.eye(self.p + self.q)
         t[:self.p, :self.p] = velocity_map(self.p)
         return t
@@ -195,28 +253,86 @@ class _OutputErrorLine:
         self.initial = phi[0, :NA]                 # y[first-1], y[first-2]
 
     def start(self, beta, c):
+        """The solver's starting point: the process coefficients as they are.
+
+        Parameters
+        ----------
+        beta : array_like, shape (p,)
+            Process coefficients ``a1..a_na, b..`` on the original regressors.
+        c : array_like
+            Noise coefficients; ignored (output error has no noise model).
+
+        Returns
+        -------
+        numpy.ndarray, shape (p,)
+            ``beta`` as floats.
+        """
         return np.asarray(beta, dtype=float)
 
     def beta(self, x):
+        """The process coefficients (the solver works in the original basis).
+
+        Parameters
+        ----------
+        x : array_like, shape (p,)
+            Solver parameters.
+
+        Returns
+        -------
+        numpy.ndarray, shape (p,)
+            ``a1..a_na, b..``, equal to ``x``.
+        """
         return np.asarray(x, dtype=float)
 
     def _simulate(self, x):
         return simulate_line(self.phi, x), np.r_[1.0, -x[:NA]]
 
     def residual(self, x):
+        """Output errors: measured target minus the noise-free simulation.
+
+        Parameters
+        ----------
+        x : numpy.ndarray, shape (p,)
+            Coefficients ``a1..a_na, b..``.
+
+        Returns
+        -------
+        numpy.ndarray, shape (n,)
+            One error per regressor row, in the units of the line ([px] or [rad]).
+        """
         return self.target - self._simulate(x)[0]
 
     def jacobian(self, x):
+        """Derivatives of :meth:`residual` with respect to ``x``.
+
+        Parameters
+        ----------
+        x : numpy.ndarray, shape (p,)
+            Coefficients ``a1..a_na, b..``.
+
+        Returns
+        -------
+        numpy.ndarray, shape (n, p)
+            ``d residual / d x``: the lagged simulated outputs and the forcing
+            columns, each filtered by ``1 / A(q)`` and negated.
+        """
         yhat, a = self._simulate(x)
         n = len(yhat)
         jac = np.empty((n, self.p))
         lags = lagged_simulation(yhat, self.initial)   # measured before the first row
         for i in range(1, NA + 1):
-            jac[:, i - 1] = -lfilter([1.0], a, lags[:, i - 1])
-        jac[:, NA:] = -lfilter([1.0], a, self.forcing, axis=0)
+            jac[:, i - 1] = -lazy.scipy_signal().lfilter([1.0], a, lags[:, i - 1])
+        jac[:, NA:] = -lazy.scipy_signal().lfilter([1.0], a, self.forcing, axis=0)
         return jac
 
     def covariance_map(self):
+        """d(beta)/d(x), the identity here (no change of basis).
+
+        Returns
+        -------
+        numpy.ndarray, shape (p, p)
+            The identity matrix.
+        """
         return np.eye(self.p)
 
 

@@ -21,6 +21,7 @@ two output lags and one input lag).
 """
 
 from collections.abc import Callable, Iterable
+from functools import partial
 
 import numpy as np
 import pandas as pd
@@ -35,14 +36,31 @@ from .least_squares import fit_els, fit_ls
 from .pem import fit_pem
 from .regressors import input_factors, line_regressors
 
-__all__ = ["SCAN_ESTIMATORS", "arx_line_predict", "delay_scan", "fit_arx_line",
+__all__ = ["ESTIMATORS", "arx_line_predict", "delay_scan", "fit_arx_line",
            "information_criteria",
-           "structure_scan"]
+           "noise_parameters", "structure_scan"]
 
-#: Estimators :func:`delay_scan` can use, each with the noise parameters it adds per line
-#: (the studies' table of estimators by name is :data:`paperlib.studies.ESTIMATORS`).
-SCAN_ESTIMATORS: dict[str, tuple[Callable[..., RobotModel], int]] = {
-    "ls": (fit_ls, 0), "els": (fit_els, 2), "iv": (fit_iv, 0), "pem": (fit_pem, 2)}
+#: The estimators of eq. (4) by name, the one table the scans and the studies use
+#: (``"oe"``: PEM with the output-error model).
+ESTIMATORS: dict[str, Callable[..., RobotModel]] = {
+    "ls": fit_ls, "els": fit_els, "iv": fit_iv, "pem": fit_pem,
+    "oe": partial(fit_pem, noise="oe")}
+
+
+def noise_parameters(model: RobotModel) -> int:
+    """Noise-model coefficients a fit adds to each line (``c1..cq``; 0 for LS, IV, OE).
+
+    Parameters
+    ----------
+    model : RobotModel
+        A fitted model.
+
+    Returns
+    -------
+    int
+        The number of rows of ``model.noise`` (0 when the fit has no noise model).
+    """
+    return 0 if model.noise is None else int(len(model.noise))
 
 
 def information_criteria(residual: ArrayLike, n_params: int) -> dict[str, float]:
@@ -100,8 +118,8 @@ def delay_scan(data: pd.DataFrame, delays: Iterable[int], method: str = "ls",
         The estimation record (data schema).
     delays : iterable of int
         Candidate delays ``d`` [samples], each >= 1.
-    method : {"ls", "els", "iv", "pem"}
-        The estimator (:data:`SCAN_ESTIMATORS`).
+    method : {"ls", "els", "iv", "pem", "oe"}
+        The estimator (:data:`ESTIMATORS`).
     validation : pandas.DataFrame, optional
         A record the fit never saw; adds the ``horizon``-step prediction RMSE
         per line on it.
@@ -117,8 +135,8 @@ def delay_scan(data: pd.DataFrame, delays: Iterable[int], method: str = "ls",
         ``val_rmse_y`` [px], ``val_rmse_theta`` [rad]. The delay with the
         smallest ``bic`` is the suggested one (``attrs["suggested"]``).
     """
-    if method not in SCAN_ESTIMATORS:
-        raise ValueError(f"method must be one of {list(SCAN_ESTIMATORS)}, got {method!r}.")
+    if method not in ESTIMATORS:
+        raise ValueError(f"method must be one of {list(ESTIMATORS)}, got {method!r}.")
     clean = validate_data(data)
     delays = [check_count(d, "every delay", 1) for d in delays]
     if not delays:
@@ -126,12 +144,12 @@ def delay_scan(data: pd.DataFrame, delays: Iterable[int], method: str = "ls",
     for d in delays:
         check_delay(d, len(clean))
     horizon = check_count(horizon, "horizon", 1)
-    fit, q = SCAN_ESTIMATORS[method]
+    fit = ESTIMATORS[method]
     first = max(NA, max(delays))              # rows every candidate has residuals for
     rows = []
     for d in delays:
         model = fit(clean, delay=d)
-        n_params = len(COEFFICIENT_NAMES) + q
+        n_params = len(COEFFICIENT_NAMES) + noise_parameters(model)
         per_line = [information_criteria(model.residuals[c].to_numpy()[first:], n_params)
                     for c in OUTPUTS]
         row = {"delay": d, **_summed(per_line),

@@ -17,9 +17,9 @@ from .cases import (
 from .controller import (
     LoopController,
     command_limits_u,
-    default_horizon,
     make_controller,
     pi_velocity_step,
+    scheme_horizon,
 )
 from .fleet_runner import FleetLoops, fleet_closed_loop
 from .margins import loop_margins, loop_poles, loop_polynomials, spectral_radius
@@ -64,6 +64,7 @@ from .stability import (
     siso_polynomials,
 )
 from .tuning import (
+    MAX_OVERSHOOT,
     SIMC_INTEGRAL_FACTOR,
     gain_margin_gains,
     integrating_gain,
@@ -78,6 +79,7 @@ __all__ = [
     "LOCUS_POINTS",
     "LoopBatch",
     "LoopController",
+    "MAX_OVERSHOOT",
     "ModelPlant",
     "OPTIONAL_COLUMNS",
     "PATH_SCHEMES",
@@ -103,7 +105,6 @@ __all__ = [
     "critical_kp",
     "critical_poles",
     "dead_time_locus",
-    "default_horizon",
     "delay_free_locus",
     "disturbance_metrics",
     "first_sample_at",
@@ -128,6 +129,7 @@ __all__ = [
     "poles_at_gain",
     "random_cases",
     "sample_count",
+    "scheme_horizon",
     "schur_stable",
     "setpoint_crossings",
     "simc_integral_gain",

@@ -1,7 +1,7 @@
 """Cases of the batched orientation loops: one table row per closed loop.
 
 :func:`make_cases` builds a table and owns the defaults (a perfect model,
-no noise, the plant's delay) and the horizon rule (:func:`default_horizon`:
+no noise, the plant's delay) and the horizon rule (:func:`scheme_horizon`:
 ``Dm - 1`` for a compensated loop, 0 for the PI alone);
 :func:`validate_cases` checks one; :func:`controller_for_cases` turns one into
 the :class:`paperlib.orientation.controller.LoopController` that
@@ -47,8 +47,9 @@ import pandas as pd
 
 from .. import paper
 from ..model import PAPER_MODEL, RobotModel
+from ..prediction import default_horizon
 from ..robot import DEFAULT_PARAMS
-from .controller import LoopController, command_limits_u, default_horizon
+from .controller import LoopController, command_limits_u, scheme_horizon
 from .schemes import SCHEMES
 
 __all__ = ["CASE_COLUMNS", "OPTIONAL_COLUMNS", "cases_for_gains", "controller_for_cases",
@@ -101,7 +102,7 @@ def make_cases(model: RobotModel = PAPER_MODEL, **columns: Any) -> pd.DataFrame:
     The one place that knows the defaults of a case: the plant's and the
     predictor's delay are ``model.delay``, ``ki = 0``, a perfect model
     (``gain_error = pole_error = 0``), no noise, ``seed = 0``, ``scheme =
-    "none"``, and the horizon follows :func:`default_horizon` (``Dm - 1``
+    "none"``, and the horizon follows :func:`scheme_horizon` (``Dm - 1``
     for a compensated loop, 0 for the PI alone) where it is not given or NaN.
 
     Parameters
@@ -132,8 +133,8 @@ def make_cases(model: RobotModel = PAPER_MODEL, **columns: Any) -> pd.DataFrame:
         if name not in table.columns:
             table[name] = _column(value, n)
     given = table["horizon"].to_numpy(dtype=float) if "horizon" in table.columns else None
-    table["horizon"] = default_horizon(table["scheme"].to_numpy(),
-                                       table["predictor_delay"].to_numpy(), given)
+    table["horizon"] = scheme_horizon(table["scheme"].to_numpy(),
+                                      table["predictor_delay"].to_numpy(), given)
     return table[[*CASE_COLUMNS, *[c for c in table.columns if c not in CASE_COLUMNS]]]
 
 
@@ -232,7 +233,7 @@ def random_cases(n: int, seed: int = 0, model: RobotModel = PAPER_MODEL,
     return pd.DataFrame({
         "true_delay": true_delay,
         "predictor_delay": predictor_delay,
-        "horizon": predictor_delay - 1,
+        "horizon": default_horizon(predictor_delay),
         "kp": rng.uniform(*kp_range, n),
         "ki": rng.uniform(*ki_range, n),
         "gain_error": rng.uniform(-gain_error, gain_error, n),
@@ -245,6 +246,22 @@ def random_cases(n: int, seed: int = 0, model: RobotModel = PAPER_MODEL,
 
 def validate_cases(cases: pd.DataFrame, duration: float = paper.STEP_DURATION_S) -> pd.DataFrame:
     """Check a ``cases`` table and return a clean copy with the optional columns filled.
+
+    Parameters
+    ----------
+    cases : pandas.DataFrame
+        One row per case, columns :data:`CASE_COLUMNS`; the optional columns
+        ``disturbance`` [u], ``disturbance_time`` [s], ``output_step`` [rad] and
+        ``output_step_time`` [s] may be left out.
+    duration : float
+        Length of the step run [s]; missing (NaN) event times default to ``duration / 2``.
+
+    Returns
+    -------
+    pandas.DataFrame
+        A copy with a fresh ``RangeIndex``, the optional columns added (zero
+        amplitudes), ``true_delay``, ``predictor_delay``, ``horizon`` and ``seed`` as
+        int and ``scheme`` as str.
 
     Raises
     ------

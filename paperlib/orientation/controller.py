@@ -71,14 +71,14 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import paper
-from ..prediction import InputHistory, channel_terms, predictor_coefficients
+from ..prediction import InputHistory, channel_terms, default_horizon, predictor_coefficients
 from .schemes import SCHEMES
 
 if TYPE_CHECKING:
     from ..model import RobotModel
 
-__all__ = ["LoopController", "command_limits_u", "default_horizon", "make_controller",
-           "pi_velocity_step"]
+__all__ = ["LoopController", "command_limits_u", "make_controller", "pi_velocity_step",
+           "scheme_horizon"]
 
 
 def command_limits_u(weights: tuple[float, float], command_min: float = paper.COMMAND_MIN,
@@ -109,9 +109,11 @@ def command_limits_u(weights: tuple[float, float], command_min: float = paper.CO
     return float(lo), float(hi)
 
 
-def default_horizon(scheme: str | ArrayLike, delay: ArrayLike, horizon: ArrayLike | None = None
-                    ) -> np.ndarray:
-    """The horizon rule, per case: ``Dm - 1`` for a compensated loop, 0 for the PI alone.
+def scheme_horizon(scheme: str | ArrayLike, delay: ArrayLike, horizon: ArrayLike | None = None
+                   ) -> np.ndarray:
+    """The horizon of each case: the given one, else ``Dm - 1``; 0 for the PI alone.
+
+    ``Dm - 1`` is :func:`paperlib.prediction.default_horizon` (0 for ``Dm = 1``).
 
     Parameters
     ----------
@@ -129,7 +131,7 @@ def default_horizon(scheme: str | ArrayLike, delay: ArrayLike, horizon: ArrayLik
     """
     scheme, delay = np.broadcast_arrays(np.asarray(scheme, dtype=object),
                                         np.asarray(delay, dtype=float))
-    chosen = delay - 1
+    chosen = np.asarray(default_horizon(delay))          # float, the shape of the cases
     if horizon is not None:
         given = np.broadcast_to(np.asarray(horizon, dtype=float), chosen.shape)
         chosen = np.where(np.isfinite(given), given, chosen)
@@ -174,6 +176,13 @@ def pi_velocity_step(e: ArrayLike, e_prev: ArrayLike, u_prev: ArrayLike, kp: Arr
         ``u_k``.
     """
     return np.minimum(np.maximum(u_prev + kp * (e - e_prev) + ki * e, u_min), u_max)
+
+
+def _read_only(values: np.ndarray) -> np.ndarray:
+    """A view of ``values`` that cannot be written through."""
+    view = values.view()
+    view.flags.writeable = False
+    return view
 
 
 def _as_cases(n, **values):
@@ -237,7 +246,7 @@ class LoopController:
             horizon = np.broadcast_to(np.asarray(horizon, dtype=float), (n,))
             if (horizon != np.round(horizon)).any():
                 raise ValueError("horizon must be a whole number of samples.")
-        horizon = default_horizon(scheme_arr, delay, horizon)
+        horizon = scheme_horizon(scheme_arr, delay, horizon)
         is_pred = scheme_arr == "predictor"
         is_smith = scheme_arr == "smith"
         if (horizon < 0).any() or (horizon[is_pred] > delay[is_pred]).any():
@@ -270,6 +279,38 @@ class LoopController:
         self._capacity = max(1, int(delay.max()))
         self.reset()
 
+    @property
+    def uses_predictor(self) -> bool:
+        """True when some case is fed the predictor's closed form (``scheme="predictor"``)."""
+        return self._use_predictor
+
+    @property
+    def predictor_alpha(self) -> np.ndarray | None:
+        """``alpha`` of the closed form ``alpha theta_k + beta theta_{k-1} + sum_i c_i u_{k-i}``.
+
+        Shape ``(N,)`` [-], read-only; the entries of non-predictor cases are
+        those of horizon 0 and unused. None when no case uses the predictor.
+        """
+        return _read_only(self._alpha) if self._use_predictor else None
+
+    @property
+    def predictor_beta(self) -> np.ndarray | None:
+        """``beta`` of the predictor's closed form (see :attr:`predictor_alpha`).
+
+        Shape ``(N,)`` [-], read-only; None when no case uses the predictor.
+        """
+        return _read_only(self._beta) if self._use_predictor else None
+
+    @property
+    def predictor_c(self) -> np.ndarray | None:
+        """Input coefficients of the predictor's closed form: ``c[:, i-1]`` multiplies ``u_{k-i}``.
+
+        Shape ``(N, L)`` [rad per u], newest input first (as
+        :func:`paperlib.prediction.predictor_coefficients` returns them),
+        read-only; None when no case uses the predictor.
+        """
+        return _read_only(self._c_window[::-1].T) if self._use_predictor else None
+
     def reset(self) -> None:
         """Back to rest: no past inputs, zero errors, Smith model at rest."""
         n = self.n_cases
@@ -282,7 +323,21 @@ class LoopController:
         self._md = np.zeros((2, n))
 
     def feedback(self, measurement: ArrayLike) -> np.ndarray:
-        """The signal the PI acts on at this sample (call once per sample, before the PI)."""
+        """The signal the PI acts on at this sample (call once per sample, before the PI).
+
+        Updates the Smith model state and the stored previous measurement.
+
+        Parameters
+        ----------
+        measurement : array_like
+            ``theta_k`` as measured [rad], scalar or shape ``(N,)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape ``(N,)``: the measurement, or the prediction for the predictor
+            cases, plus the Smith correction ``m - m_d`` for the Smith cases [rad].
+        """
         theta = _per_case(measurement, self.n_cases)
         theta_prev = theta if self._theta_prev is None else self._theta_prev
         if self._use_predictor:
@@ -351,6 +406,11 @@ def make_controller(model: RobotModel, kp: ArrayLike, ki: ArrayLike, scheme: str
         ``(w1, w2)``; default ``model.theta_input_weights()``.
     command_limits : tuple of float or None
         Command range the anti-windup enforces; None for no saturation.
+
+    Returns
+    -------
+    LoopController
+        A controller of one case (``n_cases == 1``), at rest.
     """
     weights = model.theta_input_weights() if weights is None else tuple(weights)
     a1, a2, gain, delay = channel_terms(model, weights)

@@ -27,7 +27,7 @@ from numpy.typing import ArrayLike
 
 from .. import paper
 from ..model import PAPER_MODEL, RobotModel
-from ..prediction import ThetaObserver, channel_terms
+from ..prediction import PROCESS_STD, ThetaObserver, channel_terms, default_horizon
 from ..robot import RobotFleet, RobotParams
 from .controller import LoopController, command_limits_u
 from .runners import first_sample_at, sample_count
@@ -107,7 +107,15 @@ class FleetLoops:
         return df
 
     def to_pandas(self) -> pd.DataFrame:
-        """Every trial in one long table: ``case`` and the columns of :meth:`frame`."""
+        """Every trial in one long table: ``case`` and the columns of :meth:`frame`.
+
+        Returns
+        -------
+        pandas.DataFrame
+            ``n_samples * n_cases`` rows, case by case: ``case`` (int), ``t`` [s],
+            ``setpoint``, ``theta``, ``theta_fed``, ``theta_true`` [rad], ``u`` [u],
+            ``u1``, ``u2`` [command units], ``disturbance`` and ``x``, ``y`` [px].
+        """
         n, n_cases = self.u.shape
         w1, w2 = self.weights
         table = {"case": np.repeat(np.arange(n_cases), n), "t": np.tile(self.t, n_cases),
@@ -128,7 +136,7 @@ def fleet_closed_loop(kp: ArrayLike, ki: ArrayLike, scheme: str | ArrayLike = "n
                       command_limits: tuple[float, float] | None = (paper.COMMAND_MIN,
                                                                      paper.COMMAND_MAX),
                       measurement_std: float | None = None,
-                      process_std: float = 0.002) -> FleetLoops:
+                      process_std: float = PROCESS_STD) -> FleetLoops:
     """Orientation loops on the VirtualRobot, ``N`` trials at once on a :class:`RobotFleet`.
 
     Every argument given per trial broadcasts to one size ``N``; trial ``i``
@@ -167,7 +175,8 @@ def fleet_closed_loop(kp: ArrayLike, ki: ArrayLike, scheme: str | ArrayLike = "n
     measurement_std : float, optional
         Camera noise the observer assumes [rad]; default the robot's ``heading_noise_rad``.
     process_std : float
-        Unknown push per sample the observer assumes [rad].
+        Unknown push per sample the observer assumes [rad] (default
+        :data:`paperlib.prediction.PROCESS_STD`).
 
     Returns
     -------
@@ -206,7 +215,7 @@ def fleet_closed_loop(kp: ArrayLike, ki: ArrayLike, scheme: str | ArrayLike = "n
     is_obs = scheme == "observer"
     delay = model.delay
     obs = np.flatnonzero(is_obs)
-    obs_h = np.where(np.isfinite(horizon[obs]), horizon[obs], delay - 1)
+    obs_h = np.where(np.isfinite(horizon[obs]), horizon[obs], default_horizon(delay))
     if ((obs_h != np.round(obs_h)) | (obs_h < 0) | (obs_h > delay)).any():
         raise ValueError(f"observer horizon must be a whole number of samples in 0..Dm "
                          f"(0..{delay}), got {np.unique(obs_h)}.")
@@ -214,7 +223,7 @@ def fleet_closed_loop(kp: ArrayLike, ki: ArrayLike, scheme: str | ArrayLike = "n
     # the controller's horizon: Dm - 1 where not given; an observer trial's PI is fed
     # the observer's prediction and compensates nothing itself
     horizon = np.where(is_obs | (scheme == "none"), 0,
-                       np.where(np.isfinite(horizon), horizon, delay - 1))
+                       np.where(np.isfinite(horizon), horizon, default_horizon(delay)))
     weights = model.theta_input_weights()
     w1, w2 = weights
     a1, a2, gain, _ = channel_terms(model, weights)

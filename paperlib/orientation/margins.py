@@ -15,7 +15,7 @@ import pandas as pd
 from .. import lazy
 from ..model import RobotModel
 from .cases import validate_cases
-from .controller import default_horizon
+from .controller import scheme_horizon
 from .schemes import SCHEMES
 from .stability import case_polynomials, schur_stable
 
@@ -71,7 +71,20 @@ def _poles_of(poly):
 
 
 def spectral_radius(model: RobotModel, cases: pd.DataFrame) -> np.ndarray:
-    """Largest pole magnitude of each case's linear loop (< 1: stable); see :func:`loop_poles`."""
+    """Largest pole magnitude of each case's linear loop (< 1: stable); see :func:`loop_poles`.
+
+    Parameters
+    ----------
+    model : RobotModel
+        The plant (its theta line).
+    cases : pandas.DataFrame
+        Columns :data:`paperlib.orientation.CASE_COLUMNS`.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(N,)``, float, dimensionless (zeros if the loops have no poles).
+    """
     poles = loop_poles(model, cases)
     return np.abs(poles[:, 0]) if poles.shape[1] else np.zeros(len(poles))
 
@@ -128,7 +141,7 @@ def loop_polynomials(model: RobotModel, kp: float, ki: float, scheme: str = "non
     weights = model.theta_input_weights()
     a1, a2, g, dm = channel_terms(model, weights)
     pa1, pa2, pg, pdel = channel_terms(plant, weights)
-    h = int(default_horizon(scheme, dm, np.nan if horizon is None else horizon))
+    h = int(scheme_horizon(scheme, dm, np.nan if horizon is None else horizon))
     A = np.array([1.0, -pa1, -pa2])
     Am = np.array([1.0, -a1, -a2])
     plant_num = np.zeros(pdel + 1)
@@ -227,6 +240,20 @@ def loop_margins(model: RobotModel, loops: pd.DataFrame, *, plant: RobotModel | 
             raise ValueError(f"loop {label!r} is unstable; margins are defined for stable loops.")
 
         def stable_at(k, num=num, den=den):
+            """Whether the loop with its gain scaled by ``k`` is stable.
+
+            Parameters
+            ----------
+            k : float
+                Gain factor (dimensionless).
+            num, den : numpy.ndarray
+                Loop numerator and denominator in ``z^-1`` (bound to this loop).
+
+            Returns
+            -------
+            bool
+                Spectral radius of ``den + k num`` below 1.
+            """
             return _spectral_radius_of(_poly_sum(den, k * num)) < 1.0
 
         lo, hi = 1.0, max_gain

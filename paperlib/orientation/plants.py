@@ -34,6 +34,22 @@ def theta_line_step(a1: ArrayLike, a2: ArrayLike, b1: ArrayLike, b2: ArrayLike,
 
     ``u1, u2`` are the commands that act now (sent ``D`` samples earlier)
     [command units]; arrays broadcast (one plant per case).
+
+    Parameters
+    ----------
+    a1, a2 : float or array_like
+        Autoregressive coefficients of the theta line (dimensionless).
+    b1, b2 : float or array_like
+        Input coefficients [rad per command unit].
+    theta1, theta2 : float or array_like
+        Heading now, ``theta_k``, and one sample earlier, ``theta_{k-1}`` [rad].
+    u1, u2 : float or array_like
+        Right and left commands acting now [command units].
+
+    Returns
+    -------
+    numpy.ndarray
+        ``theta_{k+1}`` [rad], the broadcast shape of the arguments.
     """
     return a1 * theta1 + a2 * theta2 + b1 * u1 + b2 * u2
 
@@ -83,7 +99,13 @@ class ThetaPlant:
         self.reset()
 
     def reset(self, theta: ArrayLike = 0.0) -> None:
-        """At rest at heading ``theta`` [rad] with no past commands; sample 0."""
+        """At rest at heading ``theta`` [rad] with no past commands; sample 0.
+
+        Parameters
+        ----------
+        theta : float
+            Starting heading of every case [rad] (also taken as ``theta_{-1}``).
+        """
         n = self.n_cases
         self.k = 0
         self.theta = np.full(n, float(theta))
@@ -93,7 +115,13 @@ class ThetaPlant:
         self._pair = None
 
     def measure(self) -> np.ndarray:
-        """The measured heading at the present sample [rad]: the true one plus camera noise."""
+        """The measured heading at the present sample [rad]: the true one plus camera noise.
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape ``(N,)`` [rad]; ``self.theta`` itself (not a copy) when no case is noisy.
+        """
         if not self._noisy.size:
             return self.theta
         k = self.k
@@ -107,7 +135,7 @@ class ThetaPlant:
         return measured
 
     def step(self, u1: ArrayLike, u2: ArrayLike, torque: ArrayLike | None = None,
-             jump: ArrayLike | None = None) -> None:
+             jump: ArrayLike | None = None) -> np.ndarray:
         """Send the commands of this sample and advance to the next one.
 
         Parameters
@@ -199,7 +227,20 @@ class ModelPlant:
 
     def reset(self, initial: Mapping[str, float] | None = None, seed: int | None = None
               ) -> pd.Series:
-        """At rest at ``initial`` (``x, y`` [px], ``theta`` [rad]; default 0); returns sample 0."""
+        """At rest at ``initial`` (``x, y`` [px], ``theta`` [rad]; default 0); returns sample 0.
+
+        Parameters
+        ----------
+        initial : mapping, optional
+            Any of ``x``, ``y`` [px] and ``theta`` [rad]; missing keys are 0.
+        seed : int, optional
+            New seed of the measurement noise; default keep the current one.
+
+        Returns
+        -------
+        pandas.Series
+            The measurement at sample 0: ``x, y`` [px], ``theta`` [rad] (with noise).
+        """
         start = {"x": 0.0, "y": 0.0, "theta": 0.0}
         if initial is not None:
             unknown = set(initial) - set(start)
@@ -223,11 +264,23 @@ class ModelPlant:
         return self._theta.k
 
     def true_values(self) -> tuple[float, float, float]:
-        """The noiseless state now as a tuple ``(x, y, theta)`` [px, px, rad]."""
+        """The noiseless state now as a tuple ``(x, y, theta)`` [px, px, rad].
+
+        Returns
+        -------
+        x, y, theta : float
+            Position [px] and heading [rad] without camera noise.
+        """
         return self._state["x"][0], self._state["y"][0], float(self._theta.theta[0])
 
     def true_pose(self) -> pd.Series:
-        """The noiseless state now: ``x, y`` [px], ``theta`` [rad] (as the robot's)."""
+        """The noiseless state now: ``x, y`` [px], ``theta`` [rad] (as the robot's).
+
+        Returns
+        -------
+        pandas.Series
+            Index ``x, y, theta``, float.
+        """
         return pd.Series(self.true_values(), index=["x", "y", "theta"], dtype=float)
 
     def _values(self):
@@ -238,7 +291,23 @@ class ModelPlant:
 
     def step_values(self, u1: float, u2: float, torque: float = 0.0, heading_jump: float = 0.0
                     ) -> tuple[float, float, float]:
-        """:meth:`step` returning a plain tuple ``(x, y, theta)`` (no pandas, for loops)."""
+        """:meth:`step` returning a plain tuple ``(x, y, theta)`` (no pandas, for loops).
+
+        Parameters
+        ----------
+        u1, u2 : float
+            Commands [command units]; they act ``delay`` samples later.
+        torque : float
+            Input-side disturbance in ``u`` units, acting at once.
+        heading_jump : float
+            Instant change of the heading at the next sample [rad].
+
+        Returns
+        -------
+        x, y, theta : float
+            The measurement at the next sample: ``x, y`` [px] (noiseless) and
+            ``theta`` [rad] (with camera noise); NaN or inf once a loop diverges.
+        """
         theta_now = float(self._theta.theta[0])
         with np.errstate(invalid="ignore", over="ignore"):     # a diverging loop: NaN, not error
             self._theta.step(float(u1), float(u2), torque, heading_jump)

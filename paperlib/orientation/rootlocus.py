@@ -86,7 +86,19 @@ def poles_at_gain(sys: control.LTI, gain: float) -> np.ndarray:
 
 
 def critical_poles(sys: control.LTI) -> np.ndarray:
-    """Closed-loop poles at :func:`critical_gain` (empty array when it is ``inf``)."""
+    """Closed-loop poles at :func:`critical_gain` (empty array when it is ``inf``).
+
+    Parameters
+    ----------
+    sys : control.TransferFunction or control.StateSpace
+        SISO open loop.
+
+    Returns
+    -------
+    numpy.ndarray
+        Complex poles of ``den + K_crit num``, sorted by decreasing magnitude
+        (:func:`poles_at_gain`); shape ``(0,)`` when the critical gain is ``inf``.
+    """
     k = critical_gain(sys)
     if math.isinf(k):
         return np.array([], dtype=complex)
@@ -209,7 +221,14 @@ class RootLocus:
     velocity_pole: float | None = None
 
     def to_pandas(self) -> pd.DataFrame:
-        """The branches as a long table (a copy): ``gain, branch, real, imag``."""
+        """The branches as a long table (a copy): ``gain, branch, real, imag``.
+
+        Returns
+        -------
+        pandas.DataFrame
+            A copy of :attr:`branches`: one row per gain and branch, the pole's
+            real and imaginary parts (dimensionless, z-plane).
+        """
         return self.branches.copy()
 
 

@@ -23,6 +23,7 @@ import pandas as pd
 
 from .. import paper
 from ..model import PAPER_MODEL, RobotModel
+from ..prediction import default_horizon
 from .cases import controller_for_cases, validate_cases
 from .controller import make_controller
 from .metrics import SETTLING_BAND, disturbance_metrics, step_metrics_batch
@@ -168,7 +169,7 @@ def closed_loop(plant: Any, kp: float, ki: float, scheme: str = "none", *,
                                  horizon=horizon, weights=weights, command_limits=command_limits)
     obs_horizon = None
     if observer is not None:
-        obs_horizon = model.delay - 1 if horizon is None else int(horizon)
+        obs_horizon = default_horizon(model.delay) if horizon is None else int(horizon)
         observer.reset()
     rec = np.empty((n, 9))
     measurement = tuple(plant.reset(initial=initial, seed=seed)[list(_POSE)])
@@ -200,15 +201,52 @@ def _plant_calls(plant):
         step = plant.step_values
     else:
         def step(u1, u2, torque, **extra):
+            """``plant.step`` with its Series turned into a tuple.
+
+            Parameters
+            ----------
+            u1, u2 : float
+                Commands [command units].
+            torque : float
+                Input-side disturbance [u].
+            **extra
+                Further keywords of ``plant.step`` (e.g. ``heading_jump`` [rad]).
+
+            Returns
+            -------
+            x, y, theta : float
+                The measurement at the next sample: ``x, y`` [px], ``theta`` [rad].
+            """
             return tuple(plant.step(u1, u2, torque=torque, **extra)[list(_POSE)])
     if callable(getattr(plant, "true_values", None)):
         def true_theta():
+            """The plant's true heading now, from ``true_values``.
+
+            Returns
+            -------
+            float
+                ``theta`` [rad].
+            """
             return plant.true_values()[2]
     elif callable(getattr(plant, "true_pose", None)):
         def true_theta():
+            """The plant's true heading now, from ``true_pose``.
+
+            Returns
+            -------
+            float
+                ``theta`` [rad].
+            """
             return float(plant.true_pose()["theta"])
     else:
         def true_theta():
+            """No true heading available.
+
+            Returns
+            -------
+            float
+                Always NaN.
+            """
             return np.nan
     return step, true_theta
 
@@ -291,7 +329,14 @@ class LoopBatch:
         return iter((self.metrics, self.trajectories()))
 
     def trajectories(self) -> dict[str, np.ndarray]:
-        """The recorded arrays as a dict: ``t`` and every ``(n, N)`` array that was recorded."""
+        """The recorded arrays as a dict: ``t`` and every ``(n, N)`` array that was recorded.
+
+        Returns
+        -------
+        dict of str to numpy.ndarray
+            ``t`` [s] (shape ``(n,)``) and ``theta_true`` [rad], then ``theta``,
+            ``theta_fed`` [rad] and ``u`` [u] when recorded (not copies).
+        """
         out = {"t": self.t, "theta_true": self.theta_true}
         for name in ("theta", "theta_fed", "u"):
             if getattr(self, name) is not None:
@@ -299,7 +344,14 @@ class LoopBatch:
         return out
 
     def to_pandas(self) -> pd.DataFrame:
-        """The trajectories as one long table: ``case, t`` and the recorded signals."""
+        """The trajectories as one long table: ``case, t`` and the recorded signals.
+
+        Returns
+        -------
+        pandas.DataFrame
+            ``n * N`` rows, case by case: ``case`` (int), ``t`` [s] and the arrays of
+            :meth:`trajectories`.
+        """
         arrays = self.trajectories()
         n, n_cases = self.theta_true.shape
         table = {"case": np.repeat(np.arange(n_cases), n), "t": np.tile(self.t, n_cases)}

@@ -19,7 +19,7 @@ from .. import lazy
 from ..datasets.schema import check_whole_numbers
 from ..model import RobotModel
 from .cases import controller_for_cases, make_cases, validate_cases
-from .controller import LoopController, default_horizon
+from .controller import LoopController, scheme_horizon
 from .schemes import SCHEMES
 
 if TYPE_CHECKING:
@@ -115,10 +115,10 @@ def characteristic_polynomial(controller: LoopController, plant_a1: ArrayLike, p
     plain = smith & ~deflate
     s_num[rows[plain], (dm - h)[plain]] += g_s[plain]
     s_num[rows[plain], dm[plain]] -= g_s[plain]
-    if controller._use_predictor:
-        alpha = np.where(pred, controller._alpha, 1.0)
-        beta = np.where(pred, controller._beta, 0.0)
-        c = controller._c_window[::-1].T * pred[:, None]
+    if controller.uses_predictor:
+        alpha = np.where(pred, controller.predictor_alpha, 1.0)
+        beta = np.where(pred, controller.predictor_beta, 0.0)
+        c = controller.predictor_c * pred[:, None]
         f = np.column_stack([np.zeros(n), c])
     else:
         alpha, beta, f = np.ones(n), np.zeros(n), np.zeros((n, 1))
@@ -241,10 +241,25 @@ def loop_critical_gain(model: RobotModel, scheme: str = "none", horizon: int | N
     delay ``D - horizon`` in the loop, so this is
     :func:`critical_gain` of the theta channel with that
     delay (``D`` for ``"none"``).
+
+    Parameters
+    ----------
+    model : RobotModel
+        Plant and controller model alike (perfect model); its delay is ``D`` [samples].
+    scheme : {"none", "predictor", "smith"}
+        The compensator.
+    horizon : int, optional
+        Steps compensated [samples]; default ``D - 1`` (ignored for ``"none"``).
+
+    Returns
+    -------
+    float
+        Critical ``Kp`` [u per rad] of the delay ``max(D - horizon, 1)``; ``math.inf``
+        if the locus never reaches the unit circle.
     """
     if scheme not in SCHEMES:
         raise ValueError(f"unknown scheme {scheme!r}; use one of {list(SCHEMES)}.")
-    h = int(default_horizon(scheme, model.delay, np.nan if horizon is None else horizon))
+    h = int(scheme_horizon(scheme, model.delay, np.nan if horizon is None else horizon))
     remaining = max(model.delay - h, 1)
     # the polynomials of theta_tf(single_input=True), without importing python-control
     return critical_gain_of_polynomials(
@@ -373,7 +388,20 @@ _GRID = 20001
 
 
 def siso_polynomials(sys: control.LTI) -> tuple[np.ndarray, np.ndarray, bool]:
-    """Numerator and denominator (highest power first) of a SISO LTI system, and its dt."""
+    """Numerator and denominator (highest power first) of a SISO LTI system, and its dt.
+
+    Parameters
+    ----------
+    sys : control.TransferFunction or control.StateSpace
+        SISO system with finite coefficients and a non-zero numerator.
+
+    Returns
+    -------
+    num, den : numpy.ndarray
+        Coefficients with leading zeros trimmed.
+    discrete : bool
+        Whether ``sys`` is discrete-time (not its sampling time itself).
+    """
     control = lazy.python_control()
 
     if isinstance(sys, control.StateSpace):
@@ -399,6 +427,18 @@ def monic_theta_polynomials(model: RobotModel, extra_delay: int = 0
 
     ``(z^(2-d) padding, z^(d-2) (z^2 - a1 z - a2))``: the locus of the paper as
     polynomials for :func:`critical_gain_of_polynomials`.
+
+    Parameters
+    ----------
+    model : RobotModel
+        Its theta line and delay ``d`` [samples].
+    extra_delay : int
+        Samples of pure delay added to ``d`` [samples].
+
+    Returns
+    -------
+    num, den : numpy.ndarray
+        Powers of ``z``, highest first; ``num`` divided by :meth:`RobotModel.theta_gain`.
     """
     num, den = model.theta_polynomials(extra_delay, single_input=True)
     return num / model.theta_gain(), den
@@ -460,6 +500,18 @@ def critical_gain_of_polynomials(num: ArrayLike, den: ArrayLike, discrete: bool 
     The same computation without building a python-control system (whose
     import costs seconds); ``discrete`` selects the unit circle (True) or the
     imaginary axis (False) as the stability boundary.
+
+    Parameters
+    ----------
+    num, den : array_like
+        Polynomial coefficients of ``G``, finite, ``num`` not all zero.
+    discrete : bool
+        Unit circle (True) or imaginary axis (False) as the boundary.
+
+    Returns
+    -------
+    float
+        The critical gain (units of ``1 / G``), ``math.inf`` if never reached.
     """
     brentq = lazy.scipy_optimize().brentq
 

@@ -16,12 +16,16 @@ from numpy.typing import ArrayLike
 
 from .. import paper
 from ..model import RobotModel
+from ..prediction import default_horizon
 from .cases import make_cases
 from .runners import simulate_cases
 from .stability import critical_gain_of_polynomials, loop_critical_gain, monic_theta_polynomials
 
-__all__ = ["SIMC_INTEGRAL_FACTOR", "gain_margin_gains", "integrating_gain", "simc_integral_gain",
-           "tune_pi", "tune_pi_simc"]
+__all__ = ["MAX_OVERSHOOT", "SIMC_INTEGRAL_FACTOR", "gain_margin_gains", "integrating_gain",
+           "simc_integral_gain", "tune_pi", "tune_pi_simc"]
+
+#: Largest admissible overshoot of the tuning rules [%] (:func:`tune_pi`, :func:`tune_pi_simc`).
+MAX_OVERSHOOT = 25.0
 
 
 def _score_grid(model, cases, duration, setpoint, quantise, max_settling, max_overshoot,
@@ -48,7 +52,7 @@ def _score_grid(model, cases, duration, setpoint, quantise, max_settling, max_ov
 
 def tune_pi(model: RobotModel, scheme: str = "none", *, horizon: int | None = None,
             kp_grid: ArrayLike | None = None, ki_grid: ArrayLike | None = None,
-            max_overshoot: float = 25.0, max_settling: float | None = None,
+            max_overshoot: float = MAX_OVERSHOOT, max_settling: float | None = None,
             noise_std: float = 0.0, n_seeds: int = 1, quantise: bool = False,
             duration: float = paper.STEP_DURATION_S, setpoint: float = paper.STEP_SETPOINT_RAD,
             true_delay: int | None = None) -> tuple[pd.Series, pd.DataFrame]:
@@ -77,7 +81,7 @@ def tune_pi(model: RobotModel, scheme: str = "none", *, horizon: int | None = No
         Integral gains per sample; default 0 and 30 values geometrically
         spaced from ``1e-4`` to ``0.3`` times that critical gain.
     max_overshoot : float
-        Largest admissible overshoot [%].
+        Largest admissible overshoot [%] (default :data:`MAX_OVERSHOOT`).
     max_settling : float, optional
         Latest admissible 5 % settling time [s]; default half the duration
         (a response still drifting in the band's edge at the end does not count).
@@ -195,7 +199,7 @@ def simc_integral_gain(kp: ArrayLike, gain: float, factor: float = SIMC_INTEGRAL
 
 def tune_pi_simc(model: RobotModel, scheme: str = "none", *, horizon: int | None = None,
                  kp_grid: ArrayLike | None = None, factor: float = SIMC_INTEGRAL_FACTOR,
-                 max_overshoot: float = 25.0, max_settling: float | None = None,
+                 max_overshoot: float = MAX_OVERSHOOT, max_settling: float | None = None,
                  noise_std: float = 0.0, seeds: Iterable[int] = (0,), quantise: bool = False,
                  duration: float = paper.STEP_DURATION_S,
                  setpoint: float = paper.STEP_SETPOINT_RAD) -> tuple[pd.Series, pd.DataFrame]:
@@ -222,7 +226,7 @@ def tune_pi_simc(model: RobotModel, scheme: str = "none", *, horizon: int | None
     factor : float
         SIMC integral-time factor (:func:`simc_integral_gain`).
     max_overshoot : float
-        Largest admissible overshoot [%].
+        Largest admissible overshoot [%] (default :data:`MAX_OVERSHOOT`).
     max_settling : float, optional
         Latest admissible 5 % settling time [s]; default half the duration.
     noise_std : float
@@ -317,7 +321,7 @@ def gain_margin_gains(model: RobotModel, gain_margin: float, *,
     if int(extra_delay) != extra_delay or extra_delay < 0:
         raise ValueError(f"extra_delay must be a whole number of samples >= 0, got "
                          f"{extra_delay!r}.")
-    h = model.delay - 1 if horizon is None else int(horizon)
+    h = default_horizon(model.delay) if horizon is None else int(horizon)
     loci = {"none": ("Fig. 6", monic_theta_polynomials(model, extra_delay=int(extra_delay)), 0),
             "predictor": ("Fig. 7", monic_theta_polynomials(model.with_changes(delay=2)), h)}
     k, k_int = model.theta_gain(), integrating_gain(model)

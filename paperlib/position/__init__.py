@@ -9,7 +9,6 @@ from .law import (
     polar_law,
     unicycle_go_to,
     vortex_avoidance,
-    wrap_angle,
 )
 from .motion import heading_gaps, heading_step_gains, heading_step_motion
 from .runs import (
@@ -45,5 +44,4 @@ __all__ = [
     "swap_waypoints",
     "unicycle_go_to",
     "vortex_avoidance",
-    "wrap_angle",
 ]

@@ -40,15 +40,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..model import PAPER_MODEL, RobotModel
-from ..robot import DEFAULT_PARAMS, RobotParams, quantise_command
+from ..robot import DEFAULT_PARAMS, RobotParams, quantise_command, wrap_angle
 
 __all__ = ["WaypointFollower", "WheelMap", "check_waypoints", "polar_law", "unicycle_go_to",
-           "vortex_avoidance", "wrap_angle"]
-
-
-def wrap_angle(angle: ArrayLike) -> np.ndarray:
-    """Angle(s) wrapped to ``[-pi, pi)`` [rad]."""
-    return (np.asarray(angle, dtype=float) + np.pi) % (2 * np.pi) - np.pi
+           "vortex_avoidance"]
 
 
 def polar_law(position: ArrayLike, theta: ArrayLike, goal: ArrayLike, k_rho: float,
@@ -127,6 +122,18 @@ def unicycle_go_to(start: ArrayLike, goal: ArrayLike, k_rho: float, k_alpha: flo
     goal = np.asarray(goal, dtype=float)
 
     def field(state):
+        """Time derivative of the unicycle state under :func:`polar_law`.
+
+        Parameters
+        ----------
+        state : numpy.ndarray, shape (3,)
+            ``x, y`` [px] and ``theta`` [rad].
+
+        Returns
+        -------
+        numpy.ndarray, shape (3,)
+            ``dx/dt, dy/dt`` [px/s] and ``dtheta/dt`` [rad/s].
+        """
         v, omega, _, _ = polar_law(state[None, :2], state[2:3], goal, k_rho, k_alpha, v_max)
         return np.array([v[0] * math.cos(state[2]), v[0] * math.sin(state[2]), omega[0]])
 
@@ -429,7 +436,18 @@ class WaypointFollower:
         self.reset()
 
     def isotropic(self, xy: ArrayLike) -> np.ndarray:
-        """Image positions [px] to isotropic ones (y scaled to x pixels), shape ``(..., 2)``."""
+        """Image positions [px] to isotropic ones (y scaled to x pixels), shape ``(..., 2)``.
+
+        Parameters
+        ----------
+        xy : array_like, shape (..., 2)
+            Image positions ``x, y`` [px].
+
+        Returns
+        -------
+        numpy.ndarray, shape (..., 2)
+            ``x`` unchanged and ``y * aspect`` [isotropic px, x-pixel units].
+        """
         xy = np.asarray(xy, dtype=float)
         return np.stack([xy[..., 0], xy[..., 1] * self.aspect], axis=-1)
 

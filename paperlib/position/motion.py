@@ -24,8 +24,8 @@ import numpy as np
 from .. import paper
 from ..model import PAPER_MODEL, RobotModel
 from ..orientation.runners import closed_loop
-from ..orientation.tuning import SIMC_INTEGRAL_FACTOR, tune_pi_simc
-from ..prediction import RecursivePredictor, predict_record
+from ..orientation.tuning import MAX_OVERSHOOT, SIMC_INTEGRAL_FACTOR, tune_pi_simc
+from ..prediction import RecursivePredictor, default_horizon, predict_record
 from ..robot import DEFAULT_PARAMS, RobotParams, VirtualRobot, quantise_command
 
 if TYPE_CHECKING:
@@ -36,7 +36,7 @@ __all__ = ["heading_gaps", "heading_step_gains", "heading_step_motion"]
 
 def heading_step_gains(model: RobotModel = PAPER_MODEL, horizon: int | None = None,
                        noise_std: float | None = None, seeds: Iterable[int] = range(1000, 1010),
-                       max_overshoot: float = 25.0,
+                       max_overshoot: float = MAX_OVERSHOOT,
                        max_settling: float = paper.STEP_DURATION_S / 2,
                        factor: float = SIMC_INTEGRAL_FACTOR
                        ) -> dict[str, tuple[float, float]]:
@@ -46,12 +46,29 @@ def heading_step_gains(model: RobotModel = PAPER_MODEL, horizon: int | None = No
     with integer commands and the camera's heading noise (least mean IAE with
     overshoot <= ``max_overshoot`` and settling within ``max_settling``).
 
+    Parameters
+    ----------
+    model : RobotModel
+        Plant and controller model of the search.
+    horizon : int, optional
+        Steps the predictor compensates [samples]; default ``delay - 1``.
+    noise_std : float, optional
+        Heading noise of the camera [rad]; default ``DEFAULT_PARAMS.heading_noise_rad``.
+    seeds : iterable of int
+        Noise seeds of the model runs.
+    max_overshoot : float
+        Largest admissible overshoot [%].
+    max_settling : float
+        Latest admissible 5 % settling time [s].
+    factor : float
+        SIMC integral-time factor (:func:`paperlib.orientation.tuning.simc_integral_gain`).
+
     Returns
     -------
     dict
         ``{"none": (kp, ki), "predictor": (kp, ki)}`` [u per rad, u per rad per sample].
     """
-    horizon = model.delay - 1 if horizon is None else int(horizon)
+    horizon = default_horizon(model.delay) if horizon is None else int(horizon)
     noise = DEFAULT_PARAMS.heading_noise_rad if noise_std is None else float(noise_std)
     out = {}
     for scheme in ("none", "predictor"):
@@ -101,7 +118,7 @@ def heading_step_motion(gains: dict[str, tuple[float, float]], seed: int = 0,
         the heading the PI acted on [rad] (the measurement without
         compensation, the loop's own prediction with it).
     """
-    horizon = model.delay - 1 if horizon is None else int(horizon)
+    horizon = default_horizon(model.delay) if horizon is None else int(horizon)
     out = {}
     for scheme in ("none", "predictor"):
         kp, ki = gains[scheme]

@@ -34,10 +34,11 @@ from ..prediction import (
     ObserverPredictor,
     RecursivePredictor,
     camera_noise_std,
+    default_horizon,
     predict_record,
 )
-from ..robot import DEFAULT_PARAMS, RobotFleet, RobotParams, footprints_overlap
-from .law import WaypointFollower, wrap_angle
+from ..robot import DEFAULT_PARAMS, RobotFleet, RobotParams, footprints_overlap, wrap_angle
+from .law import WaypointFollower
 
 __all__ = ["PathRuns", "cross_track", "delay_sweep", "follow_paths", "overlap_report",
            "path_cases", "path_metrics", "prediction_error", "swap_cases", "swap_waypoints"]
@@ -90,6 +91,13 @@ class PathRuns:
         ----------
         case : int
             Column of the case (row of :attr:`cases`).
+
+        Returns
+        -------
+        pandas.DataFrame
+            Columns ``t`` [s], ``u1, u2`` [command units], measured ``x, y`` [px] and
+            ``theta`` [rad], their ``*_fed`` and ``*_true`` versions, and ``target``
+            (index of the waypoint aimed at); ``attrs`` holds the case's row.
         """
         df = pd.DataFrame({"t": self.t, "u1": self.commands[:, case, 0],
                            "u2": self.commands[:, case, 1]})
@@ -109,12 +117,26 @@ class PathRuns:
         ``d - 1`` samples past the measurement: for a compensated case the pose
         its controller acted on, for the camera feed the same prediction made
         afterwards from its record (what the predictor would have fed it).
+
+        Parameters
+        ----------
+        case : int
+            Column of the case (row of :attr:`cases`).
+        model : RobotModel
+            Predictor model of the camera-feed case (its delay is set to the case's).
+
+        Returns
+        -------
+        dict
+            ``scheme`` (str), ``t`` [s] shape ``(K,)``, and ``true``, ``measured``,
+            ``ghost`` of shape ``(K, 3)``: ``x, y`` [px], ``theta`` [rad] (``ghost``
+            NaN for the last ``h`` samples of a camera-feed case).
         """
         scheme = str(self.cases["scheme"].iloc[case])
         ghost = self.fed[:, case]
         if scheme == "none":
             delay = int(self.cases["delay"].iloc[case])
-            h = max(delay - 1, 1)
+            h = max(default_horizon(delay), 1)       # >= 1: the ghost shifts by h
             record = self.to_pandas(case)[["t", "u1", "u2", "x", "y", "theta"]]
             predicted = predict_record(RecursivePredictor(model.with_changes(delay=delay)),
                                        record, h)[["x", "y", "theta"]].to_numpy()
@@ -392,6 +414,11 @@ def prediction_error(runs: PathRuns) -> pd.Series:
     the measurement ``h = d - 1`` samples later (the predictor's horizon); for
     the ``"none"`` scheme it is the measurement itself, ``h`` samples old by then.
 
+    Parameters
+    ----------
+    runs : PathRuns
+        From :func:`follow_paths`; ``h = max(delay - 1, 1)`` [samples] per case.
+
     Returns
     -------
     pandas.Series
@@ -400,7 +427,7 @@ def prediction_error(runs: PathRuns) -> pd.Series:
     iso = np.array([1.0, runs.aspect])
     out = []
     for i, d in enumerate(runs.cases["delay"].to_numpy()):
-        h = max(int(d) - 1, 1)
+        h = max(default_horizon(int(d)), 1)          # >= 1: the fed pose is compared h later
         err = (runs.fed[:-h, i, :2] - runs.measured[h:, i, :2]) * iso
         out.append(float(np.sqrt(np.mean((err ** 2).sum(axis=1)))))
     return pd.Series(out, index=runs.cases.index, name="prediction_error")
@@ -422,6 +449,31 @@ def delay_sweep(waypoints: ArrayLike, start: ArrayLike, *, schemes: Sequence[str
                 reach_radius: float | None = None,
                 **law: object) -> tuple[pd.DataFrame, PathRuns]:
     """The what-if of the dead time: every scheme at every delay over every seed, one batch.
+
+    Parameters
+    ----------
+    waypoints : array_like
+        Shape ``(w, 2)`` [px], the same path for every case.
+    start : array_like
+        Initial pose ``x, y`` [px], ``theta`` [rad], shape ``(3,)``.
+    schemes : sequence of str
+        Schemes of :data:`~paperlib.orientation.schemes.PATH_SCHEMES`.
+    delays : sequence of int
+        Dead times [samples], each >= the robot's own.
+    seeds : iterable of int
+        Camera seeds.
+    duration : float
+        Length of every run [s].
+    params : RobotParams
+        The robots.
+    model : RobotModel
+        Model of the predictors and of the wheel map.
+    process_std : dict, optional
+        Model error of each line for the observer (see :func:`follow_paths`).
+    reach_radius : float, optional
+        Acceptance radius of :func:`path_metrics` [px]; default the controller's.
+    **law
+        Keyword arguments of :class:`paperlib.position.WaypointFollower`.
 
     Returns
     -------
@@ -473,6 +525,17 @@ def swap_cases(schemes: Sequence[str] = ("none", "predictor"),
                robots: int = 3) -> pd.DataFrame:
     """Cases of the swap: ``robots`` robots per field, one field per scheme, delay and seed.
 
+    Parameters
+    ----------
+    schemes : sequence of str
+        Schemes of the fields.
+    delays : sequence of int
+        Dead times [samples].
+    seeds : iterable of int
+        Field seeds (whole numbers >= 0).
+    robots : int
+        Robots per field.
+
     Returns
     -------
     pandas.DataFrame
@@ -492,10 +555,17 @@ def swap_cases(schemes: Sequence[str] = ("none", "predictor"),
 def overlap_report(runs: PathRuns, params: RobotParams = DEFAULT_PARAMS) -> pd.DataFrame:
     """For each field of a multi-robot run: the closest approach and whether footprints overlapped.
 
+    Parameters
+    ----------
+    runs : PathRuns
+        A run of :func:`swap_cases` (column ``field`` groups the robots).
+    params : RobotParams
+        Footprint and pixel scales (``px_per_m_x``, ``px_per_m_y`` [px per m]).
+
     Returns
     -------
     pandas.DataFrame
-        One row per field: ``scheme, delay``, ``min_distance_cm`` (centres,
+        One row per field: ``field, scheme, delay, seed``, ``min_distance_cm`` (centres,
         actual poses), ``overlap_samples`` (samples where two squares share
         area), ``all_arrived`` (every robot within the acceptance radius of its
         goal at the end) and ``t_all_arrived`` [s].

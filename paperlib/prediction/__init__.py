@@ -16,22 +16,31 @@ which uses it.
 
 from .history import InputHistory
 from .kalman import (
+    PROCESS_STD,
     ObserverPredictor,
     ThetaObserver,
     camera_noise_std,
     equation_noise_std,
     steady_state_gain,
 )
-from .kstep import channel_terms, input_term, line_recursion, predictor_coefficients
+from .kstep import (
+    channel_terms,
+    default_horizon,
+    input_term,
+    line_recursion,
+    predictor_coefficients,
+)
 from .recursive import RecursivePredictor, noise_gain, predict_record
 
 __all__ = [
+    "PROCESS_STD",
     "InputHistory",
     "ObserverPredictor",
     "RecursivePredictor",
     "ThetaObserver",
     "camera_noise_std",
     "channel_terms",
+    "default_horizon",
     "equation_noise_std",
     "input_term",
     "line_recursion",

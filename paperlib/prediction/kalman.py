@@ -35,8 +35,12 @@ from ..robot import DEFAULT_PARAMS, RobotParams
 from .kstep import channel_terms
 from .recursive import RecursivePredictor
 
-__all__ = ["ObserverPredictor", "ThetaObserver", "camera_noise_std", "equation_noise_std",
-           "steady_state_gain"]
+__all__ = ["PROCESS_STD", "ObserverPredictor", "ThetaObserver", "camera_noise_std",
+           "equation_noise_std", "steady_state_gain"]
+
+#: Default process noise of the orientation loop's filter (:class:`ThetaObserver`): the
+#: unknown push on the heading per sample [rad per sample]; smaller trusts the model more.
+PROCESS_STD = 0.002
 
 
 def camera_noise_std(params: RobotParams = DEFAULT_PARAMS) -> dict[str, float]:
@@ -230,7 +234,8 @@ class ThetaObserver:
         Camera noise on the heading [rad]; default the robot's
         (``DEFAULT_PARAMS.heading_noise_rad``, via :func:`camera_noise_std`).
     process_std : float
-        Unknown push per sample [rad per sample]; smaller trusts the model more.
+        Unknown push per sample [rad per sample]; smaller trusts the model more
+        (default :data:`PROCESS_STD`).
 
     Attributes
     ----------
@@ -243,7 +248,7 @@ class ThetaObserver:
     """
 
     def __init__(self, model: RobotModel, n_cases: int = 1, measurement_std: float | None = None,
-                 process_std: float = 0.002) -> None:
+                 process_std: float = PROCESS_STD) -> None:
         if not isinstance(model, RobotModel):
             raise ValueError(f"model must be a RobotModel, got {type(model).__name__}.")
         if isinstance(n_cases, bool) or int(n_cases) != n_cases or n_cases < 1:
@@ -293,7 +298,14 @@ class ThetaObserver:
         return now[:, 0], prev[:, 0]
 
     def push(self, u: ArrayLike) -> None:
-        """Record the commands ``u_k`` sent at this sample [u], a scalar or shape ``(N,)``."""
+        """Record the commands ``u_k`` sent at this sample [u], a scalar or shape ``(N,)``.
+
+        Parameters
+        ----------
+        u : array_like
+            The single-input command ``u_k`` of every case [u], scalar or shape ``(N,)``;
+            replaces the one recorded before.
+        """
         self._sent = self._cases(u)
 
     def predict(self, horizon: ArrayLike) -> np.ndarray:

@@ -26,7 +26,37 @@ from numpy.typing import ArrayLike
 
 from ..model import RobotModel, input_factor
 
-__all__ = ["channel_terms", "input_term", "line_recursion", "predictor_coefficients"]
+__all__ = ["channel_terms", "default_horizon", "input_term", "line_recursion",
+           "predictor_coefficients"]
+
+
+def default_horizon(delay: ArrayLike) -> int | np.ndarray:
+    """The predictor's default horizon ``Dm - 1``: the package's one rule.
+
+    At sample ``k`` the inputs sent but not yet seen in the measurement are
+    ``u_{k-Dm+1} .. u_{k-1}``, so ``Dm - 1`` steps is the furthest prediction
+    whose inputs have all been sent ("until the present input has been used").
+
+    Parameters
+    ----------
+    delay : int or array_like of int
+        The (model's) dead time ``Dm`` [samples], ``>= 1``.
+
+    Returns
+    -------
+    int or numpy.ndarray
+        ``Dm - 1`` [samples]: a Python number for a scalar ``delay``, else an
+        array of ``delay``'s shape and dtype.
+
+    Notes
+    -----
+    With ``Dm = 1`` the rule gives 0, no prediction (nothing is in flight);
+    the loop's controller keeps it. A caller that needs at least one step
+    (a replay or a shift of a record by ``h``) takes ``max(default_horizon(d), 1)``
+    explicitly, which differs from the rule for ``Dm = 1`` only.
+    """
+    out = np.asarray(delay) - 1
+    return out.item() if out.ndim == 0 else out
 
 
 def line_recursion(a1: ArrayLike, a2: ArrayLike, now: np.ndarray, prev: np.ndarray,
@@ -169,6 +199,20 @@ def predictor_coefficients(a1: ArrayLike, a2: ArrayLike, gain: ArrayLike, delay:
     cases = np.arange(n)
 
     def forcing(j, _state):
+        """Input term of step ``j`` as a coefficient vector (one unit on ``u_{k+j-Dm}``).
+
+        Parameters
+        ----------
+        j : int
+            Step of the recursion [samples].
+        _state : numpy.ndarray
+            The coefficient vectors (unused: the theta line needs no heading factor).
+
+        Returns
+        -------
+        numpy.ndarray, shape (2 + L, N)
+            ``gain`` [rad per u] in the row of ``u_{max(k+j-Dm, k-1)}``, zero elsewhere.
+        """
         lag = np.maximum(delay - j, 1)    # u_{k+j-Dm}, held at u_{k-1} when not yet known
         term = np.zeros((2 + length, n))
         term[1 + lag, cases] = gain

@@ -33,7 +33,7 @@ from numpy.typing import ArrayLike
 
 from ..datasets.schema import validate_data
 from ..model import OUTPUTS, PAPER_MODEL, RobotModel
-from .kstep import channel_terms, input_term, line_recursion
+from .kstep import channel_terms, default_horizon, input_term, line_recursion
 
 __all__ = ["RecursivePredictor", "noise_gain", "predict_record"]
 
@@ -95,7 +95,8 @@ class RecursivePredictor:
         self.outputs = outputs
         self.single_input = bool(single_input)
         self.delay = self._per_robot(model.delay if delay is None else delay, "delay")
-        default = np.maximum(self.delay - 1, 1)
+        # at least one step, unlike the rule itself for d = 1 (a replay shifts by h)
+        default = np.maximum(default_horizon(self.delay), 1)
         self.horizon = default if horizon is None else self._per_robot(horizon, "horizon")
         self._length = int(self.delay.max())
         coef = model.coefficients[list(outputs)]
@@ -226,6 +227,20 @@ class RecursivePredictor:
         h = self.horizon if horizon is None else self._per_robot(horizon, "horizon")
 
         def forcing(j, now):
+            """Input term of step ``j``, from the inputs acting on sample ``k + j``.
+
+            Parameters
+            ----------
+            j : int
+                Step ahead [samples], ``1 .. h``.
+            now : numpy.ndarray, shape (len(outputs), n)
+                State the step starts from [px, rad].
+
+            Returns
+            -------
+            numpy.ndarray, shape (len(outputs), n)
+                The input term of every line [px, rad].
+            """
             return self._input_term(now, self._sent(j))
 
         return line_recursion(self._a1, self._a2, self._now, self._prev, forcing, h).T.copy()
@@ -254,6 +269,21 @@ class RecursivePredictor:
         d = int(self.delay[0])
 
         def forcing(j, state):
+            """Input term of step ``j`` for every sample ``k`` of the record.
+
+            Parameters
+            ----------
+            j : int
+                Step ahead [samples].
+            state : numpy.ndarray, shape (len(outputs), K)
+                State the step starts from [px, rad].
+
+            Returns
+            -------
+            numpy.ndarray, shape (len(outputs), K)
+                The input term of every line [px, rad], from the command sent at
+                ``min(k + j - d, k - 1)`` (zero before the start).
+            """
             rows = np.minimum(k - d + j, k - 1)
             sent = np.where(rows >= 0, u[np.maximum(rows, 0)].T, 0.0)
             return self._input_term(state, sent)
@@ -268,6 +298,20 @@ class RecursivePredictor:
         # time update, one step of the recursion: the input that reaches sample k was sent
         # at k - d
         def forcing(j, now):
+            """Input term of the time update: the inputs acting on sample ``k``.
+
+            Parameters
+            ----------
+            j : int
+                Step of the recursion (always 1 here).
+            now : numpy.ndarray, shape (len(outputs), n)
+                State the step starts from [px, rad].
+
+            Returns
+            -------
+            numpy.ndarray, shape (len(outputs), n)
+                The input term of every line [px, rad].
+            """
             return self._input_term(now, self._sent(j - 1))
 
         predicted = line_recursion(self._a1, self._a2, self._now, self._prev, forcing, 1)

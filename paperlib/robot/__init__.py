@@ -4,8 +4,8 @@ kept side by side for speed).
 """
 
 from .fleet import RobotFleet, footprint_corners, footprints_overlap
-from .params import DEFAULT_PARAMS, RobotParams, quantise_command
-from .virtual import POSE, VirtualRobot, set_step_constants
+from .params import DEFAULT_PARAMS, RobotParams, quantise_command, wrap_angle
+from .virtual import POSE, VirtualRobot, step_constants
 
 __all__ = [
     "DEFAULT_PARAMS",
@@ -16,5 +16,6 @@ __all__ = [
     "footprint_corners",
     "footprints_overlap",
     "quantise_command",
-    "set_step_constants",
+    "wrap_angle",
+    "step_constants",
 ]

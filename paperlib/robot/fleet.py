@@ -30,14 +30,13 @@ that a fleet reproduces the single robot, measurement for measurement.
 
 from __future__ import annotations
 
-import math
 from collections import deque
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .params import DEFAULT_PARAMS, RobotParams
-from .virtual import set_step_constants
+from .params import DEFAULT_PARAMS, RobotParams, wrap_angle
+from .virtual import step_constants
 
 if TYPE_CHECKING:
     from collections.abc import Sequence
@@ -107,7 +106,8 @@ class RobotFleet:
         self.params = params
         self.seeds = seeds
         self.dt = params.control_period
-        set_step_constants(self, params)
+        for name, value in step_constants(params).items():   # the robot's own constants
+            setattr(self, f"_{name}", value)
         p = params
         self._turn_arm = p.motor_damping * p.wheel_base / 2
         self._robots = np.arange(self.n)
@@ -244,7 +244,13 @@ class RobotFleet:
         return self._measurement.copy()
 
     def true_values(self) -> np.ndarray:
-        """Actual poses now, without camera delay or noise: ``(n, 3)``, ``x, y`` [px], ``theta``."""
+        """Actual poses now, without camera delay or noise: ``(n, 3)``, ``x, y`` [px], ``theta``.
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape ``(n, 3)``, one row per robot: ``x, y`` [px] (not rounded), ``theta`` [rad].
+        """
         p = self.params
         return np.column_stack([self._X * p.px_per_m_x, self._Y * p.px_per_m_y, self._theta])
 
@@ -354,8 +360,8 @@ class RobotFleet:
         noise = self._normals()
         x = np.rint(self._X * p.px_per_m_x + p.position_noise_px * noise[:, 0])
         y = np.rint(self._Y * p.px_per_m_y + p.position_noise_px * noise[:, 1])
-        wrapped = _wrap(self._theta + p.heading_noise_rad * noise[:, 2])
-        theta = self._last_theta + _wrap(wrapped - self._last_theta)
+        wrapped = wrap_angle(self._theta + p.heading_noise_rad * noise[:, 2])
+        theta = self._last_theta + wrap_angle(wrapped - self._last_theta)
         self._last_theta = theta
         self._frames.append((tick + self._camera_ticks, np.column_stack([x, y, theta])))
 
@@ -366,11 +372,6 @@ class RobotFleet:
         if latest is None:
             return self._measurement
         return latest[1]
-
-
-def _wrap(angle):
-    """Angles wrapped to ``[-pi, pi)`` [rad]."""
-    return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
 def _first_order(x, force, coulomb, damping, decay, one_minus_decay, coulomb_full,

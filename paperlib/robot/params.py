@@ -23,7 +23,7 @@ if TYPE_CHECKING:
 
     from numpy.typing import ArrayLike
 
-__all__ = ["DEFAULT_PARAMS", "RobotParams", "quantise_command"]
+__all__ = ["DEFAULT_PARAMS", "RobotParams", "quantise_command", "wrap_angle"]
 
 
 @dataclass(frozen=True)
@@ -154,8 +154,8 @@ class RobotParams:
                              f"than the frame period {1.0 / self.frame_rate} s.")
         for name in ("frame_phase", "camera_latency", "network_latency", "transmitter_latency",
                      "control_period"):
-            self._ticks(getattr(self, name), name)
-        self._ticks(1.0 / self.frame_rate, "1/frame_rate")
+            self.ticks(getattr(self, name), name)
+        self.ticks(1.0 / self.frame_rate, "1/frame_rate")
         if int(self.command_min) != self.command_min or int(self.command_max) != self.command_max \
                 or self.command_min >= 0 or self.command_max <= 0:
             raise ValueError(f"command limits must be integers with command_min < 0 < command_max, "
@@ -165,8 +165,26 @@ class RobotParams:
             raise ValueError("the field is too small for the robot; enlarge field_width_px and "
                              "field_height_px or shrink size.")
 
-    def _ticks(self, seconds: float, name: str) -> int:
-        """``seconds`` as a whole number of integration steps (ValueError otherwise)."""
+    def ticks(self, seconds: float, name: str) -> int:
+        """``seconds`` as a whole number of integration steps (ValueError otherwise).
+
+        Parameters
+        ----------
+        seconds : float
+            A duration [s] of the build (a latency, the control or frame period).
+        name : str
+            What it is, for the error message.
+
+        Returns
+        -------
+        int
+            ``seconds / integration_step`` rounded [integration steps].
+
+        Raises
+        ------
+        ValueError
+            When ``seconds`` is not a whole multiple of the integration step (to 1e-6).
+        """
         ticks = seconds / self.integration_step
         if abs(ticks - round(ticks)) > 1e-6:
             raise ValueError(f"{name} = {seconds} s is not a whole multiple of the integration "
@@ -229,12 +247,28 @@ class RobotParams:
         return v * self.px_per_m_x
 
     def to_dict(self) -> dict[str, Any]:
-        """The parameters as a plain dict (for JSON sidecars)."""
+        """The parameters as a plain dict (for JSON sidecars).
+
+        Returns
+        -------
+        dict of str to Any
+            Field name -> value (``dataclasses.asdict``), in the units of each field.
+        """
         return asdict(self)
 
     @classmethod
     def from_dict(cls, values: Mapping[str, Any]) -> RobotParams:
-        """Build from a dict such as :meth:`to_dict` returns (unknown keys raise ValueError)."""
+        """Build from a dict such as :meth:`to_dict` returns (unknown keys raise ValueError).
+
+        Parameters
+        ----------
+        values : mapping of str to Any
+            Field name -> value; missing fields take their defaults.
+
+        Returns
+        -------
+        RobotParams
+        """
         names = {f.name for f in fields(cls)}
         unknown = set(values) - names
         if unknown:
@@ -243,12 +277,41 @@ class RobotParams:
         return cls(**values)
 
     def with_changes(self, **changes: Any) -> RobotParams:
-        """A copy with some fields changed (``dataclasses.replace``)."""
+        """A copy with some fields changed (``dataclasses.replace``).
+
+        Parameters
+        ----------
+        **changes : Any
+            Field name -> new value.
+
+        Returns
+        -------
+        RobotParams
+            A new instance; ``self`` is unchanged.
+        """
         return replace(self, **changes)
 
 
 #: The calibrated robot (see the module docstring).
 DEFAULT_PARAMS = RobotParams()
+
+
+def wrap_angle(angle: float | np.ndarray) -> float | np.ndarray:
+    """Angle(s) wrapped to ``[-pi, pi)`` [rad]: the camera's heading, the law's errors.
+
+    Parameters
+    ----------
+    angle : float or numpy.ndarray
+        Angle(s) [rad], any range.
+
+    Returns
+    -------
+    float or numpy.ndarray
+        The same angle(s) in ``[-pi, pi)`` [rad], a float for a float (the single
+        robot wraps one heading per camera frame, where a numpy call would cost
+        more than the arithmetic).
+    """
+    return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
 def quantise_command(u: ArrayLike,

@@ -68,62 +68,68 @@ import numpy as np
 import pandas as pd
 
 from ..datasets.schema import COLUMNS
-from .params import DEFAULT_PARAMS, RobotParams, quantise_command
+from .params import DEFAULT_PARAMS, RobotParams, quantise_command, wrap_angle
 
 if TYPE_CHECKING:
     from collections.abc import Mapping
 
     from numpy.typing import ArrayLike
 
-    from .fleet import RobotFleet
-
-__all__ = ["POSE", "VirtualRobot", "set_step_constants"]
+__all__ = ["POSE", "VirtualRobot", "step_constants"]
 
 #: Index of the measurement returned by :meth:`VirtualRobot.reset` and :meth:`VirtualRobot.step`.
 POSE = ("x", "y", "theta")
 
 
-def _wrap(angle):
-    """Angle wrapped to ``[-pi, pi)`` [rad]."""
-    return (angle + math.pi) % (2 * math.pi) - math.pi
-
-
-def set_step_constants(sim: VirtualRobot | RobotFleet, p: RobotParams) -> None:
-    """Set the time grid and the exact per-step decay factors of ``p`` on a simulator ``sim``.
+def step_constants(p: RobotParams) -> dict[str, float | int]:
+    """The time grid and the exact per-step decay factors a simulator of ``p`` steps with.
 
     One place for the constants that :class:`VirtualRobot` and
-    :class:`paperlib.robot.fleet.RobotFleet` step with (ticks of the control period,
-    camera frames and latencies; decay factors of the servo, the linear and
-    the yaw velocity; the field in metres), so the two stay bit for bit alike.
+    :class:`paperlib.robot.fleet.RobotFleet` step with (each stores them as its
+    own ``_<name>`` attributes), so the two stay bit for bit alike.
 
     Parameters
     ----------
-    sim : VirtualRobot or RobotFleet
-        The simulator; its private step constants are set in place.
     p : RobotParams
         The build whose integration step [s], latencies [s] and decay factors are used.
+
+    Returns
+    -------
+    dict of str to float or int
+        ``h`` (integration step [s]); ``period_ticks``, ``frame_ticks``,
+        ``phase_ticks``, ``camera_ticks``, ``link_ticks`` (control period, frame
+        period, frame phase, camera latency, network + transmitter latency
+        [integration steps]); ``servo_decay``, ``lin_decay``, ``ang_decay``
+        (per-step decay factors [-]) with ``lin_damping`` [N s/m] and
+        ``ang_damping`` [N m s]; ``rim_per_unit`` (rim speed per command unit
+        [m/s]); ``width_m``, ``height_m`` (the field [m]) and
+        ``max_half_extent`` (largest half extent of the footprint [m]).
     """
     h = p.integration_step
-    sim._h = h
-    sim._period_ticks = p._ticks(p.control_period, "control_period")
-    sim._frame_ticks = p._ticks(1.0 / p.frame_rate, "1/frame_rate")
-    sim._phase_ticks = p._ticks(p.frame_phase, "frame_phase")
-    sim._camera_ticks = p._ticks(p.camera_latency, "camera_latency")
-    sim._link_ticks = (p._ticks(p.network_latency, "network_latency")
-                       + p._ticks(p.transmitter_latency, "transmitter_latency"))
-    # servo set-point lag, exact for a constant command over one step
-    sim._servo_decay = math.exp(-h / p.servo_time_constant)
     # linear velocity: m dv/dt = c_m (r_R + r_L) - (2 c_m + c_v) v - Fc sgn v
-    sim._lin_damping = 2 * p.motor_damping + p.viscous_friction
-    sim._lin_decay = math.exp(-h * sim._lin_damping / p.mass)
+    lin_damping = 2 * p.motor_damping + p.viscous_friction
     # yaw rate: J dw/dt = c_m L/2 (r_L - r_R) - (c_m L^2/2 + c_w) w - Tc sgn w + torque
-    sim._ang_damping = p.motor_damping * p.wheel_base ** 2 / 2 + p.angular_viscous_friction
-    sim._ang_decay = math.exp(-h * sim._ang_damping / p.inertia)
-    sim._rim_per_unit = p.wheel_radius * p.servo_speed_per_unit
-    sim._width_m = p.field_width_px / p.px_per_m_x
-    sim._height_m = p.field_height_px / p.px_per_m_y
-    # largest half extent of the rotated square (at 45 degrees), with a margin
-    sim._max_half_extent = 0.5 * p.size * math.sqrt(2) * (1 + 1e-9)
+    ang_damping = p.motor_damping * p.wheel_base ** 2 / 2 + p.angular_viscous_friction
+    return {
+        "h": h,
+        "period_ticks": p.ticks(p.control_period, "control_period"),
+        "frame_ticks": p.ticks(1.0 / p.frame_rate, "1/frame_rate"),
+        "phase_ticks": p.ticks(p.frame_phase, "frame_phase"),
+        "camera_ticks": p.ticks(p.camera_latency, "camera_latency"),
+        "link_ticks": (p.ticks(p.network_latency, "network_latency")
+                       + p.ticks(p.transmitter_latency, "transmitter_latency")),
+        # servo set-point lag, exact for a constant command over one step
+        "servo_decay": math.exp(-h / p.servo_time_constant),
+        "lin_damping": lin_damping,
+        "lin_decay": math.exp(-h * lin_damping / p.mass),
+        "ang_damping": ang_damping,
+        "ang_decay": math.exp(-h * ang_damping / p.inertia),
+        "rim_per_unit": p.wheel_radius * p.servo_speed_per_unit,
+        "width_m": p.field_width_px / p.px_per_m_x,
+        "height_m": p.field_height_px / p.px_per_m_y,
+        # largest half extent of the rotated square (at 45 degrees), with a margin
+        "max_half_extent": 0.5 * p.size * math.sqrt(2) * (1 + 1e-9),
+    }
 
 
 class VirtualRobot:
@@ -169,7 +175,8 @@ class VirtualRobot:
     # -- set-up ---------------------------------------------------------------------------
     def _prepare(self):
         """Time grid and exact per-step decay factors (constant for given params)."""
-        set_step_constants(self, self.params)
+        for name, value in step_constants(self.params).items():
+            setattr(self, f"_{name}", value)
 
     # -- public interface -----------------------------------------------------------------
     def reset(self, initial: Mapping[str, float] | None = None,
@@ -268,6 +275,20 @@ class VirtualRobot:
         The same simulation; for loops that call it thousands of times (a
         closed-loop run calls it once per sample, and building a Series costs
         as much as the physics of a sample).
+
+        Parameters
+        ----------
+        u1, u2 : float
+            Commands of the right and left motor [command units] (quantised and
+            saturated, see :meth:`step`).
+        torque : float
+            External disturbance torque during this control period [N m].
+
+        Returns
+        -------
+        x, y, theta : float
+            The measurement at the next control sample: ``x, y`` [px] (whole
+            pixels) and ``theta`` [rad] (unwrapped).
         """
         return self._step(u1, u2, torque)
 
@@ -309,11 +330,23 @@ class VirtualRobot:
         return pd.DataFrame(data, columns=list(COLUMNS))
 
     def true_pose(self) -> pd.Series:
-        """The robot's actual pose now, without camera delay or noise: ``x, y`` [px], ``theta``."""
+        """The robot's actual pose now, without camera delay or noise: ``x, y`` [px], ``theta``.
+
+        Returns
+        -------
+        pandas.Series
+            Index ``[x, y, theta]``: ``x, y`` [px] (not rounded), ``theta`` [rad].
+        """
         return pd.Series(self.true_values(), index=list(POSE), dtype=float)
 
     def true_values(self) -> tuple[float, float, float]:
-        """:meth:`true_pose` as a plain tuple ``(x, y, theta)`` [px, px, rad]."""
+        """:meth:`true_pose` as a plain tuple ``(x, y, theta)`` [px, px, rad].
+
+        Returns
+        -------
+        x, y, theta : float
+            Actual position [px] (not rounded) and heading [rad].
+        """
         p = self.params
         return (self._X * p.px_per_m_x, self._Y * p.px_per_m_y, self._theta)
 
@@ -424,8 +457,8 @@ class VirtualRobot:
         x = round(self._X * p.px_per_m_x + p.position_noise_px * noise[0])
         y = round(self._Y * p.px_per_m_y + p.position_noise_px * noise[1])
         # the vision system measures the heading modulo 2 pi and unwraps it
-        wrapped = _wrap(self._theta + p.heading_noise_rad * noise[2])
-        theta = self._last_theta + _wrap(wrapped - self._last_theta)
+        wrapped = wrap_angle(self._theta + p.heading_noise_rad * noise[2])
+        theta = self._last_theta + wrap_angle(wrapped - self._last_theta)
         self._last_theta = theta
         self._frames.append((tick + self._camera_ticks, float(x), float(y), theta))
 

@@ -36,7 +36,6 @@ from .identification import (
     turn_gain,
 )
 from .monte_carlo import (
-    ESTIMATORS,
     MonteCarlo,
     bias_summary,
     camera_records,
@@ -96,7 +95,6 @@ from .whatif import (
 )
 
 __all__ = [
-    "ESTIMATORS",
     "FINE_SCALE",
     "FLEET_MIN_RUNS",
     "LAG_VARIANTS",

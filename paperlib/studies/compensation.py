@@ -16,6 +16,7 @@ from .. import paper
 from ..model import RobotModel
 from ..orientation.cases import OPTIONAL_COLUMNS, cases_for_gains
 from ..orientation.metrics import (
+    SETTLING_BAND,
     command_variance,
     setpoint_crossings,
     steady_offset,
@@ -26,7 +27,7 @@ from ..orientation.runners import simulate_cases
 __all__ = ["compensator_parting", "fig10_summary", "trial_metrics"]
 
 
-def trial_metrics(runs: Mapping[tuple[str, int], pd.DataFrame], *, band: float = 0.05,
+def trial_metrics(runs: Mapping[tuple[str, int], pd.DataFrame], *, band: float = SETTLING_BAND,
                   steady_start: float | None = None, variance_start: float | None = None,
                   column: str = "theta_true") -> pd.DataFrame:
     """Every step metric of robot runs, with the settling band as an argument.
@@ -39,7 +40,7 @@ def trial_metrics(runs: Mapping[tuple[str, int], pd.DataFrame], *, band: float =
         ``u`` [u] and ``column`` [rad]; every run of one label has the same length.
     band : float
         Settling band and hysteresis of the crossings, a fraction of the step
-        (0.05: 5 %).
+        (default :data:`~paperlib.orientation.metrics.SETTLING_BAND`, 0.05: 5 %).
     steady_start : float, optional
         Start of the window of the steady offset [s]; default two thirds of the run.
     variance_start : float, optional
@@ -175,6 +176,20 @@ def fig10_summary(paper_medians: pd.DataFrame, fair_medians: pd.DataFrame, *, ba
     pp, fair = paper_medians, fair_medians
 
     def ratio(table, column):
+        """Median without compensation over median with the predictor.
+
+        Parameters
+        ----------
+        table : pandas.DataFrame
+            Medians, rows ``none`` and ``predictor``.
+        column : str
+            The metric (e.g. ``"rise_time"`` [s], ``"iae"``).
+
+        Returns
+        -------
+        float
+            ``table.loc["none", column] / table.loc["predictor", column]`` (dimensionless).
+        """
         return table.loc["none", column] / table.loc["predictor", column]
 
     rows = [

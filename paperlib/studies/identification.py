@@ -234,6 +234,17 @@ def turn_gain(coefficients: pd.DataFrame | pd.Series) -> float:
     ``(b2 - b1) / (1 + a2)`` [rad per sample per command unit] for
     ``u2 = -u1 = 1``: the velocity gain of the integrator-plus-lag form of
     eq. (4) (velocity pole ``-a2``). Eq. (5) gives 0.0294.
+
+    Parameters
+    ----------
+    coefficients : pandas.DataFrame or pandas.Series
+        A coefficient table (its ``theta`` column is used) or the theta line
+        itself, indexed ``a1, a2, b1, b2``.
+
+    Returns
+    -------
+    float
+        The turn gain [rad per sample per command unit].
     """
     c = coefficients["theta"] if isinstance(coefficients, pd.DataFrame) else coefficients
     return float((c["b2"] - c["b1"]) / (1 + c["a2"]))
@@ -243,6 +254,17 @@ def speed_gain(coefficients: pd.DataFrame | pd.Series) -> float:
     """Steady speed of the x line per unit of common command, ``(b1 + b2) / (1 + a2)``.
 
     [px per sample per command unit] along the heading; eq. (5) gives 0.2657.
+
+    Parameters
+    ----------
+    coefficients : pandas.DataFrame or pandas.Series
+        A coefficient table (its ``x`` column is used) or the x line itself,
+        indexed ``a1, a2, b1, b2``.
+
+    Returns
+    -------
+    float
+        The speed gain [px per sample per command unit].
     """
     c = coefficients["x"] if isinstance(coefficients, pd.DataFrame) else coefficients
     return float((c["b1"] + c["b2"]) / (1 + c["a2"]))

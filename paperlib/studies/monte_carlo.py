@@ -1,6 +1,7 @@
 """The Monte Carlo of the estimators: many records of one experiment, every estimator on each.
 
-One engine, :func:`estimator_monte_carlo`, fits the estimators of :data:`ESTIMATORS`
+One engine, :func:`estimator_monte_carlo`, fits the estimators
+of :data:`~paperlib.identify.ESTIMATORS`
 to a set of records and compares each coefficient with a reference model. Two
 sources of records:
 
@@ -22,25 +23,23 @@ its t statistic per noise level.
 
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
-from functools import partial
 
 import numpy as np
 import pandas as pd
 
+from .. import paper
+from ..datasets.records import PRBS_AMPLITUDE, PRBS_SAMPLES
 from ..datasets.schema import check_seeds
-from ..identify import fit_els, fit_iv, fit_ls, fit_pem
+from ..identify import ESTIMATORS, fit_ls
 from ..model import OUTPUTS, PAPER_MODEL, RobotModel
 from ..orientation.stability import critical_gain
 from ..robot import RobotParams
 from ..signals import prbs
 from .records import camera_view, noise_free_record, simulate_coloured
 
-__all__ = ["ESTIMATORS", "MonteCarlo", "bias_summary", "camera_records", "check_methods",
+__all__ = ["MonteCarlo", "bias_summary", "camera_records", "check_methods",
            "coloured_records", "derived_numbers", "estimator_monte_carlo"]
 
-#: The estimators the studies compare, by name (``"oe"``: PEM with the output-error model).
-ESTIMATORS = {"ls": fit_ls, "els": fit_els, "iv": fit_iv, "pem": fit_pem,
-              "oe": partial(fit_pem, noise="oe")}
 
 #: What a source gives :func:`estimator_monte_carlo`: the reference model, and the records
 #: with their labels (``{"seed": 3}``, ``{"noise_level": 0.5, "seed": 3}``).
@@ -48,7 +47,18 @@ _Records = tuple[RobotModel, Iterable[tuple[dict, pd.DataFrame]]]
 
 
 def check_methods(methods: Iterable[str]) -> tuple[str, ...]:
-    """``methods`` as a non-empty tuple of names from :data:`ESTIMATORS`, or a ValueError."""
+    """``methods`` as a non-empty tuple of names of :data:`~paperlib.identify.ESTIMATORS`.
+
+    Parameters
+    ----------
+    methods : iterable of str
+        Estimator names (``"ls"``, ``"els"``, ...).
+
+    Returns
+    -------
+    tuple of str
+        The same names in order; raises ValueError if empty or a name is unknown.
+    """
     methods = tuple(methods)
     unknown = [m for m in methods if m not in ESTIMATORS]
     if unknown or not methods:
@@ -123,7 +133,7 @@ class MonteCarlo:
 
 
 def derived_numbers(model: RobotModel, validation: pd.DataFrame | None = None,
-                    horizon: int = 10) -> dict:
+                    horizon: int = paper.PREDICTION_HORIZON) -> dict:
     """The numbers a model's use depends on: critical loop gain and k-step prediction error.
 
     Parameters
@@ -155,7 +165,7 @@ def derived_numbers(model: RobotModel, validation: pd.DataFrame | None = None,
 
 
 def camera_records(seeds: Iterable[int] = range(30), params: RobotParams | None = None,
-                   record_seed: int = 1, n: int = 3600) -> _Records:
+                   record_seed: int = 1, n: int = PRBS_SAMPLES) -> _Records:
     """Camera records of one PRBS experiment on the robot, and its noise-free reference.
 
     The experiment (``record_seed``, ``n`` samples) is run once with a perfect
@@ -185,7 +195,7 @@ def camera_records(seeds: Iterable[int] = range(30), params: RobotParams | None 
 def coloured_records(model: RobotModel = PAPER_MODEL,
                      noise_levels: Iterable[float] = (0.0, 0.5, 1.0),
                      seeds: Iterable[int] = range(10), n_samples: int = 1500,
-                     amplitude: float = 10.0, hold: int = 2,
+                     amplitude: float = PRBS_AMPLITUDE, hold: int = 2,
                      noise_ma: tuple[float, float] = (0.8, 0.3)) -> _Records:
     """Records of eq. (4) with coloured equation noise, the true model as the reference.
 
@@ -229,7 +239,8 @@ def coloured_records(model: RobotModel = PAPER_MODEL,
 
 
 def estimator_monte_carlo(records: _Records, methods: Iterable[str] = ("ls", "els", "pem"),
-                          validation: pd.DataFrame | None = None, horizon: int = 10,
+                          validation: pd.DataFrame | None = None,
+                          horizon: int = paper.PREDICTION_HORIZON,
                           derived: bool = True,
                           options: Mapping[str, dict] | None = None) -> MonteCarlo:
     """Bias and spread of each estimator over many records of one experiment.
@@ -243,7 +254,7 @@ def estimator_monte_carlo(records: _Records, methods: Iterable[str] = ("ls", "el
         The reference model and the labelled records: :func:`camera_records` or
         :func:`coloured_records`.
     methods : iterable of str
-        Names from :data:`ESTIMATORS`.
+        Names from :data:`paperlib.identify.ESTIMATORS`.
     validation : pandas.DataFrame, optional
         A record none of the fits saw, for the ``horizon``-step prediction error.
     horizon : int

@@ -30,7 +30,13 @@ import numpy as np
 import pandas as pd
 
 from .. import lazy
-from ..datasets.records import prbs_identification, step_response
+from ..datasets.records import (
+    PRBS_AMPLITUDE,
+    PRBS_HOLD,
+    PRBS_SAMPLES,
+    prbs_identification,
+    step_response,
+)
 from ..model import RobotModel
 from ..robot import DEFAULT_PARAMS, RobotParams
 
@@ -47,6 +53,16 @@ FINE_SCALE = 100.0
 def study_params(params: RobotParams | None = None) -> RobotParams:
     """The robot of a study: ``params``, or :data:`paperlib.robot.DEFAULT_PARAMS` when None.
 
+    Parameters
+    ----------
+    params : RobotParams, optional
+        The robot; None for the calibrated default.
+
+    Returns
+    -------
+    RobotParams
+        ``params`` itself (not a copy), or ``DEFAULT_PARAMS``.
+
     Raises
     ------
     ValueError
@@ -61,6 +77,11 @@ def study_params(params: RobotParams | None = None) -> RobotParams:
 
 def start_pose(params: RobotParams) -> tuple[float, float, float]:
     """Starting pose of a PRBS record: the centre of the field, heading 0.
+
+    Parameters
+    ----------
+    params : RobotParams
+        The robot; its ``field_width_px`` and ``field_height_px`` [px] are used.
 
     Returns
     -------
@@ -77,6 +98,21 @@ def wall_free(params: RobotParams, walls: bool = False,
     Started from :func:`start_pose` of the enlarged field and shifted back by
     :func:`field_offset`, a record agrees with the usual one until its first
     collision and never collides.
+
+    Parameters
+    ----------
+    params : RobotParams
+        The robot.
+    walls : bool
+        True: keep the usual field (return ``params``).
+    scale : float
+        Enlargement of the field's width and height [px] (dimensionless factor).
+
+    Returns
+    -------
+    RobotParams
+        ``params`` with ``field_width_px`` and ``field_height_px`` times ``scale``,
+        or ``params`` itself when ``walls``.
     """
     if walls:
         return params
@@ -87,6 +123,15 @@ def wall_free(params: RobotParams, walls: bool = False,
 def field_offset(params: RobotParams, walls: bool = False,
                  scale: float = WALL_FREE_SCALE) -> tuple[float, float]:
     """Shift [px of ``params``' camera] from the field of :func:`wall_free` back to the usual one.
+
+    Parameters
+    ----------
+    params : RobotParams
+        The usual robot (not the enlarged one).
+    walls : bool
+        True: no enlargement, so no shift.
+    scale : float
+        Enlargement of :func:`wall_free` (dimensionless factor).
 
     Returns
     -------
@@ -102,6 +147,20 @@ def perfect_camera(params: RobotParams, fine: float = FINE_SCALE) -> RobotParams
 
     The scale and the field are enlarged ``fine`` times (divide the positions by
     ``fine`` to read them in the usual pixels).
+
+    Parameters
+    ----------
+    params : RobotParams
+        The robot.
+    fine : float
+        Resolution factor (dimensionless): ``px_per_m_x``, ``px_per_m_y`` and the field
+        [px] are multiplied by it.
+
+    Returns
+    -------
+    RobotParams
+        A copy with ``position_noise_px = 0`` and ``heading_noise_rad = 0`` and the
+        scales and field enlarged ``fine`` times.
     """
     return params.with_changes(position_noise_px=0.0, heading_noise_rad=0.0,
                                px_per_m_x=params.px_per_m_x * fine,
@@ -110,8 +169,9 @@ def perfect_camera(params: RobotParams, fine: float = FINE_SCALE) -> RobotParams
                                field_height_px=params.field_height_px * fine)
 
 
-def noise_free_record(params: RobotParams | None = None, seed: int = 1, n: int = 3600,
-                      amplitude: float = 10.0, hold: int = 3, walls: bool = True) -> pd.DataFrame:
+def noise_free_record(params: RobotParams | None = None, seed: int = 1, n: int = PRBS_SAMPLES,
+                      amplitude: float = PRBS_AMPLITUDE, hold: int = PRBS_HOLD,
+                      walls: bool = True) -> pd.DataFrame:
     """The PRBS experiment of the shipped data seen by a perfect camera.
 
     Same inputs and starting pose (:func:`start_pose`) as

@@ -22,6 +22,7 @@ from dataclasses import fields
 import pandas as pd
 
 from .. import paper
+from ..datasets.records import PRBS_AMPLITUDE, PRBS_HOLD
 from ..datasets.schema import check_positive, check_seeds
 from ..identify import fit_arx_line, information_criteria
 from ..model import OUTPUTS
@@ -36,7 +37,8 @@ __all__ = ["LAG_VARIANTS", "amplitude_study", "considerations_summary", "input_l
 
 def amplitude_study(amplitudes: Iterable[float] = (3.0, 10.0, 30.0),
                     seeds: Iterable[int] = range(10),
-                    methods: Iterable[str] = ("ls", "els", "pem"), n: int = 1200, hold: int = 3,
+                    methods: Iterable[str] = ("ls", "els", "pem"), n: int = 1200,
+                    hold: int = PRBS_HOLD,
                     params: RobotParams | None = None, record_seed: int = 1,
                     noise_free_methods: Iterable[str] = ("ls",)) -> pd.DataFrame:
     """PRBS amplitude: the nonlinearity (noise-free, wall-free) against the noise bias.
@@ -106,7 +108,7 @@ def amplitude_study(amplitudes: Iterable[float] = (3.0, 10.0, 30.0),
 
 
 def walls_study(seeds: Iterable[int] = range(10), methods: Iterable[str] = ("els", "pem"),
-                n: int = 1200, amplitude: float = 10.0, hold: int = 3,
+                n: int = 1200, amplitude: float = PRBS_AMPLITUDE, hold: int = PRBS_HOLD,
                 params: RobotParams | None = None) -> pd.DataFrame:
     """What the collisions do: the same PRBS with and without walls, per seed.
 

@@ -22,7 +22,7 @@ from ..orientation.metrics import command_variance, step_metrics_batch
 from ..orientation.runners import closed_loop
 from ..orientation.schemes import SCHEMES
 from ..orientation.tuning import SIMC_INTEGRAL_FACTOR, integrating_gain, simc_integral_gain
-from ..prediction import ThetaObserver
+from ..prediction import PROCESS_STD, ThetaObserver, default_horizon
 from ..robot import RobotParams, VirtualRobot
 
 __all__ = ["FLEET_MIN_RUNS", "best_settling", "robot_gain_sweep", "robot_trials"]
@@ -39,7 +39,7 @@ def robot_trials(gains: pd.DataFrame, seeds: Sequence[int], params: RobotParams 
                  setpoint: float = paper.STEP_SETPOINT_RAD,
                  duration: float = paper.STEP_DURATION_S, model: RobotModel = PAPER_MODEL,
                  disturbance: float = 0.0, disturbance_time: float | None = None, *,
-                 process_std: float = 0.002
+                 process_std: float = PROCESS_STD
                  ) -> tuple[pd.DataFrame, dict[tuple[str, int], pd.DataFrame]]:
     """Set-point steps of several loops on the VirtualRobot, each over several camera seeds.
 
@@ -73,7 +73,8 @@ def robot_trials(gains: pd.DataFrame, seeds: Sequence[int], params: RobotParams 
         Default half the duration.
     process_std : float
         Unknown push per sample of the observer's model [rad] (``"observer"``
-        loops; its measurement noise is the robot's ``heading_noise_rad``).
+        loops; its measurement noise is the robot's ``heading_noise_rad``);
+        default :data:`paperlib.prediction.PROCESS_STD`.
 
     Returns
     -------
@@ -209,7 +210,7 @@ def robot_gain_sweep(kp_grid: ArrayLike, seeds: Sequence[int],
     if set(schemes) - {"none"} and not len(horizons):
         raise ValueError("horizons is empty; give at least one horizon (None for Dm - 1) for "
                          "the compensated schemes.")
-    default_h = model.delay - 1
+    default_h = default_horizon(model.delay)
     loops = []
     for scheme in dict.fromkeys(schemes):
         hs = [0] if scheme == "none" else sorted({default_h if h is None else int(h)
@@ -221,7 +222,7 @@ def robot_gain_sweep(kp_grid: ArrayLike, seeds: Sequence[int],
             for (sc, h), f, kp in itertools.product(loops, factors, kp_grid)]
     gains = pd.DataFrame(rows)
     gains["label"] = gains.index.astype(str)         # one robot_trials label per loop
-    trials, _ = _trials(gains, seeds, params, setpoint, duration, model, 0.0, None, 0.002,
+    trials, _ = _trials(gains, seeds, params, setpoint, duration, model, 0.0, None, PROCESS_STD,
                         keep_runs=False)
     trials["horizon"] = trials["horizon"].fillna(0).astype(int)
     by = trials.groupby("label", sort=False)

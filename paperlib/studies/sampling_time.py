@@ -12,6 +12,7 @@ import numpy as np
 import pandas as pd
 
 from .. import paper
+from ..datasets.records import PRBS_AMPLITUDE
 from ..datasets.schema import check_positive, check_seeds
 from ..identify import SamplingTimeCheck, sampling_time_check
 from ..robot import RobotParams
@@ -21,7 +22,7 @@ __all__ = ["fast_sampled_record", "sampling_time_records", "sampling_time_study"
 
 
 def fast_sampled_record(dt_fast: float = 0.003, duration: float = 30.0,
-                        amplitude: float = 10.0, hold_s: float = 0.081, seed: int = 1,
+                        amplitude: float = PRBS_AMPLITUDE, hold_s: float = 0.081, seed: int = 1,
                         params: RobotParams | None = None) -> pd.DataFrame:
     """A fast-sampled, noiseless record of the robot under PRBS, with its velocities.
 
@@ -45,9 +46,12 @@ def fast_sampled_record(dt_fast: float = 0.003, duration: float = 30.0,
     duration : float
         Record length [s].
     amplitude : float
-        PRBS level [command units].
+        PRBS level [command units] (the shipped record's
+        :data:`~paperlib.datasets.records.PRBS_AMPLITUDE`).
     hold_s : float
-        Duration of a PRBS bit [s].
+        Duration of a PRBS bit [s] (0.081 s: the shipped record's
+        :data:`~paperlib.datasets.records.PRBS_HOLD` samples of 27 ms, typed so
+        that the float is exactly 0.081).
     seed : int
         Seed of ``u1``'s PRBS (``u2`` uses ``seed + 100``: the same sequence, shifted).
     params : RobotParams, optional

@@ -20,9 +20,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .. import __version__
+from .. import __version__, paper
 from ..datasets import paths
-from ..datasets.records import load
+from ..datasets.records import PRBS_SAMPLES, load
 from .identification import open_closed_loop_study
 from .monte_carlo import camera_records, estimator_monte_carlo
 from .robot_effects import LAG_VARIANTS, amplitude_study, input_lag_study, walls_study
@@ -35,11 +35,12 @@ __all__ = ["STUDIES", "check_studies", "load_studies", "main", "run_study", "sto
 #: Arguments of the stored studies (``data/studies/``); ``monte_carlo`` is validated on the
 #: shipped ``validation_trajectory``.
 STUDIES = {
-    "monte_carlo": {"seeds": list(range(30)), "methods": ["ls", "els", "pem"], "horizon": 10},
+    "monte_carlo": {"seeds": list(range(30)), "methods": ["ls", "els", "pem"],
+                    "horizon": paper.PREDICTION_HORIZON},
     "amplitude": {"amplitudes": [3.0, 10.0, 30.0], "seeds": list(range(10)),
                   "methods": ["ls", "els", "pem"], "n": 1200,
                   "noise_free_methods": ["ls", "els", "pem", "oe"]},
-    "walls": {"seeds": list(range(20)), "methods": ["els", "pem"], "n": 3600},
+    "walls": {"seeds": list(range(20)), "methods": ["els", "pem"], "n": PRBS_SAMPLES},
     "open_closed_loop": {"seeds": list(range(20)), "n": 1000},
     "input_lag": {"n": 1200},
     "sampling_time": {"seeds": list(range(1, 12)), "dt_fast": 0.003},
@@ -54,6 +55,13 @@ def _folder(folder):
 
 def run_study(name: str, **changes) -> dict[str, pd.DataFrame]:
     """Run one stored study with its arguments of :data:`STUDIES` (``changes`` override them).
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`STUDIES`; an unknown name raises ValueError.
+    **changes
+        Arguments of the study function that replace the stored ones (e.g. ``seeds``).
 
     Returns
     -------
@@ -123,6 +131,11 @@ def write_studies(names: Iterable[str] | None = None,
 def load_studies(folder: str | os.PathLike | None = None) -> dict[str, pd.DataFrame]:
     """Read the stored study tables after checking each against its sha256.
 
+    Parameters
+    ----------
+    folder : path-like, optional
+        Default ``data/studies/`` of the package.
+
     Returns
     -------
     dict of str to pandas.DataFrame
@@ -154,6 +167,11 @@ def load_studies(folder: str | os.PathLike | None = None) -> dict[str, pd.DataFr
 
 def check_studies(folder: str | os.PathLike | None = None) -> list[str]:
     """Verify the stored tables: checksums, and the first seed (or variant) recomputed.
+
+    Parameters
+    ----------
+    folder : path-like, optional
+        Default ``data/studies/`` of the package.
 
     Returns
     -------
@@ -218,7 +236,18 @@ def stored_or_run(name: str, folder: str | os.PathLike | None = None,
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Command line: regenerate ``data/studies/`` (default), some studies, or ``--check``."""
+    """Command line: regenerate ``data/studies/`` (default), some studies, or ``--check``.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        Arguments (``--check``, ``--only NAME ...``, ``--out FOLDER``); default ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        Exit status: 0 on success, 1 when ``--check`` found problems.
+    """
     parser = argparse.ArgumentParser(prog="python -m paperlib.studies",
                                      description="Regenerate or check the stored study tables.")
     parser.add_argument("--check", action="store_true",

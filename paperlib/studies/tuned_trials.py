@@ -17,7 +17,7 @@ import pandas as pd
 from .. import paper
 from ..model import RobotModel
 from ..orientation.schemes import SCHEMES
-from ..orientation.tuning import SIMC_INTEGRAL_FACTOR, tune_pi_simc
+from ..orientation.tuning import MAX_OVERSHOOT, SIMC_INTEGRAL_FACTOR, tune_pi_simc
 from ..prediction import channel_terms
 from ..robot import DEFAULT_PARAMS, RobotParams
 from .robot_loops import robot_trials
@@ -29,7 +29,7 @@ __all__ = ["ROBOT_RULE", "SUMMARY_METRICS", "format_summary", "integrator_leak",
 #: :func:`paperlib.orientation.tune_pi_simc`: eq. (5) or another model with integer commands and
 #: the camera's 0.02 rad of heading noise over the seeds 1000..1009, SIMC integral time,
 #: least mean IAE with overshoot <= 25 % and 5 % settling within half the 15 s step.
-ROBOT_RULE = {"max_overshoot": 25.0, "max_settling": paper.STEP_DURATION_S / 2,
+ROBOT_RULE = {"max_overshoot": MAX_OVERSHOOT, "max_settling": paper.STEP_DURATION_S / 2,
               "factor": SIMC_INTEGRAL_FACTOR, "noise_std": DEFAULT_PARAMS.heading_noise_rad,
               "seeds": tuple(range(1000, 1010)), "quantise": True}
 

@@ -20,6 +20,7 @@ from ..orientation.cases import make_cases
 from ..orientation.margins import loop_poles, spectral_radius
 from ..orientation.runners import simulate_cases
 from ..orientation.stability import critical_kp
+from ..robot import DEFAULT_PARAMS
 
 if TYPE_CHECKING:
     from ..datasets.summary import Summary
@@ -229,10 +230,10 @@ def prediction_noise_gain(model: RobotModel, process_stds: Mapping[str, float | 
     """
     solve_discrete_lyapunov = lazy.scipy_linalg().solve_discrete_lyapunov
 
-    from ..prediction import channel_terms, steady_state_gain
+    from ..prediction import channel_terms, default_horizon, steady_state_gain
 
     a1, a2, _, d = channel_terms(model)
-    h = d - 1 if horizon is None else int(horizon)
+    h = default_horizon(d) if horizon is None else int(horizon)
     if h < 0:
         raise ValueError(f"horizon must be a whole number of samples >= 0, got {horizon!r}.")
     if not process_stds:
@@ -310,7 +311,7 @@ def what_if_summary(*, limits: pd.DataFrame, near: pd.DataFrame, mismatch: pd.Da
     runs = int(eq5["runs"].min())
     rec.add("robot, median IAE observer / paper's predictor", None,
             f"{eq5.loc['observer', 'iae']:.3f} / {eq5.loc['predictor', 'iae']:.3f}", "rad s",
-            f"0.02 rad camera, {runs} seeds")
+            f"{DEFAULT_PARAMS.heading_noise_rad:g} rad camera, {runs} seeds")
     variance = eq5["command_variance"]
     rec.add("robot, median command variance observer / paper's predictor", None,
             f"{variance['observer'] / variance['predictor']:.2f}", "-",
