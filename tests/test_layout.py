@@ -126,3 +126,36 @@ def test_the_command_lines_run_as_modules(package):
                          text=True, cwd=ROOT)
     assert out.returncode == 0, out.stderr
     assert f"python -m {package}" in out.stdout
+
+
+def _resolves(dotted):
+    import importlib
+
+    parts = dotted.split(".")
+    for cut in range(len(parts), 0, -1):
+        try:
+            obj = importlib.import_module(".".join(parts[:cut]))
+        except ImportError:
+            continue
+        for name in parts[cut:]:
+            if not hasattr(obj, name):
+                return False
+            obj = getattr(obj, name)
+        return True
+    return False
+
+
+def test_every_current_path_the_readme_names_exists():
+    """Each ``paperlib.X`` of the README resolves, but the old paths of the move table."""
+    import re
+
+    text = (ROOT / "README.md").read_text()
+    start = text.index("### Where the old paths went")
+    end = text.index("\n## ", start)
+    rows = [line.split("|")[2] for line in text[start:end].splitlines()
+            if line.startswith("| `")]
+    current = text[:start] + "\n".join(rows) + text[end:]
+    names = set(re.findall(r"`(paperlib(?:\.\w+)+)", current))
+    assert names, "the README names no paperlib path"
+    missing = sorted(n for n in names if not _resolves(n))
+    assert not missing, missing

@@ -11,6 +11,7 @@ from .cases import (
     controller_for_cases,
     make_cases,
     perturbed_model,
+    perturbed_theta,
     random_cases,
     validate_cases,
 )
@@ -125,6 +126,7 @@ __all__ = [
     "monic_theta_polynomials",
     "monic_theta_tf",
     "perturbed_model",
+    "perturbed_theta",
     "pi_velocity_step",
     "poles_at_gain",
     "random_cases",

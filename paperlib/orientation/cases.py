@@ -53,7 +53,8 @@ from .controller import LoopController, command_limits_u, scheme_horizon
 from .schemes import SCHEMES
 
 __all__ = ["CASE_COLUMNS", "OPTIONAL_COLUMNS", "cases_for_gains", "controller_for_cases",
-           "make_cases", "perturbed_model", "random_cases", "validate_cases"]
+           "make_cases", "perturbed_model", "perturbed_theta", "random_cases",
+           "validate_cases"]
 
 #: Columns every ``cases`` table must have.
 CASE_COLUMNS = ("true_delay", "predictor_delay", "horizon", "kp", "ki", "gain_error",
@@ -63,6 +64,30 @@ CASE_COLUMNS = ("true_delay", "predictor_delay", "horizon", "kp", "ki", "gain_er
 #: Optional columns and their defaults (NaN times mean half the duration).
 OPTIONAL_COLUMNS = {"disturbance": 0.0, "disturbance_time": np.nan,
                     "output_step": 0.0, "output_step_time": np.nan}
+
+
+def perturbed_theta(a1: float, a2: float, b1: float, b2: float,
+                    gain_error: float | np.ndarray = 0.0, pole_error: float | np.ndarray = 0.0
+                    ) -> tuple:
+    """The theta line ``(a1, a2, b1, b2)`` of a controller's model with a case's errors.
+
+    Parameters
+    ----------
+    a1, a2, b1, b2 : float
+        The plant's theta line (eq. 4; ``b`` in rad per command unit per sample).
+    gain_error : float or numpy.ndarray
+        Relative error of both input coefficients (0.1: 10 % too large), per case.
+    pole_error : float or numpy.ndarray
+        Added to ``a1`` and subtracted from ``a2`` (moves the velocity pole, keeps
+        ``a1 + a2``), per case.
+
+    Returns
+    -------
+    tuple
+        ``(a1 + pole_error, a2 - pole_error, b1 (1 + gain_error), b2 (1 + gain_error))``,
+        floats or arrays like the errors.
+    """
+    return a1 + pole_error, a2 - pole_error, b1 * (1.0 + gain_error), b2 * (1.0 + gain_error)
 
 
 def perturbed_model(model: RobotModel, gain_error: float = 0.0, pole_error: float = 0.0,
@@ -86,10 +111,7 @@ def perturbed_model(model: RobotModel, gain_error: float = 0.0, pole_error: floa
     RobotModel
     """
     coefficients = model.coefficients.copy()
-    coefficients.loc["a1", "theta"] = coefficients.loc["a1", "theta"] + pole_error
-    coefficients.loc["a2", "theta"] = coefficients.loc["a2", "theta"] - pole_error
-    coefficients.loc["b1", "theta"] = coefficients.loc["b1", "theta"] * (1.0 + gain_error)
-    coefficients.loc["b2", "theta"] = coefficients.loc["b2", "theta"] * (1.0 + gain_error)
+    coefficients["theta"] = perturbed_theta(*coefficients["theta"], gain_error, pole_error)
     return model.with_changes(coefficients=coefficients,
                               delay=model.delay if delay is None else int(delay))
 
@@ -346,9 +368,9 @@ def controller_for_cases(model: RobotModel, clean: pd.DataFrame
     a1, a2, b1, b2 = (float(v) for v in model.coefficients["theta"])
     ge = clean["gain_error"].to_numpy(float)
     pe = clean["pole_error"].to_numpy(float)
-    # the same arithmetic as perturbed_model() followed by control.channel_terms()
-    m_a1, m_a2 = a1 + pe, a2 - pe
-    m_gain = (b1 * (1.0 + ge)) * w1 + (b2 * (1.0 + ge)) * w2
+    # perturbed_model() for every case at once, then prediction.channel_terms()'s gain
+    m_a1, m_a2, m_b1, m_b2 = perturbed_theta(a1, a2, b1, b2, ge, pe)
+    m_gain = m_b1 * w1 + m_b2 * w2
     u_min, u_max = command_limits_u((w1, w2))
     controller = LoopController(
         clean["kp"].to_numpy(float), clean["ki"].to_numpy(float),
