@@ -5,8 +5,8 @@ sample), written in plain Python because its dead times, sticking friction
 and wall impacts have no vectorised form; ``paperlib.robot.fleet.RobotFleet`` is
 the same physics for many robots at once with numpy. Figures: a 60 s PRBS
 record through ``VirtualRobot.run`` (2,222 samples), and the 15 s heading
-step of notebook 08 through ``runners.closed_loop`` on one robot (556
-samples), each the best of 3; then the gain sweep of notebook 08 (285 closed
+step of notebook 09 through ``runners.closed_loop`` on one robot (556
+samples), each the best of 3; then the gain sweep of notebook 09 (285 closed
 loops), which ``studies.robot_gain_sweep`` runs as one fleet batch
 (``orientation.fleet_closed_loop``), beside the same 285 loops one at a time
 through ``closed_loop`` (estimated from the single-loop figure, or timed with
@@ -67,7 +67,7 @@ def main(per_run=False):
     table, _ = studies.robot_gain_sweep(**grid)
     t_sweep = time.perf_counter() - start
     runs = len(table) * len(grid["seeds"])
-    print(f"robot_gain_sweep of notebook 08, {runs} loops, one fleet batch: {t_sweep:.2f} s "
+    print(f"robot_gain_sweep of notebook 09, {runs} loops, one fleet batch: {t_sweep:.2f} s "
           f"({t_sweep / runs * 1e3:.1f} ms per loop)")
     if per_run:
         start = time.perf_counter()

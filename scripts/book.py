@@ -38,10 +38,10 @@ HTML = BUILD / "html"
 
 #: The parts of the book: (first and last notebook number, caption).
 PARTS = [
-    ((1, 5), "Modelling and identification (paper sections 2-3)"),
-    ((6, 7), "Dead time and prediction (paper sections 4-5)"),
-    ((8, 8), "Control (paper section 6)"),
-    ((9, 99), "Beyond the paper"),
+    ((1, 6), "Modelling and identification (paper sections 2-3)"),
+    ((7, 8), "Dead time and prediction (paper sections 4-5)"),
+    ((9, 9), "Control (paper section 6)"),
+    ((10, 99), "Beyond the paper"),
 ]
 
 def notebooks():

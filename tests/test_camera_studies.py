@@ -201,3 +201,19 @@ def test_considerations_summary_reduces_the_stored_tables():
     assert (worst["collisions"] > 0).all()
     one = walls.query("method == 'pem' and seed == 0")
     assert worst.query("method == 'pem' and seed == 0")["shift"].iloc[0] == one["shift"].abs().max()
+
+
+def test_stored_sampling_time_table_holds_the_record_notebook_03_draws():
+    # notebook 03 plots the rule on seed 1 and tabulates seeds 1-11 from the same functions
+    _, band = studies.sampling_time_study(studies.fast_sampled_record(dt_fast=0.003, seed=1))
+    stored = studies.load_studies()["sampling_time"].query("seed == 1").set_index("signal")
+    np.testing.assert_allclose(stored["tau_m_ms"], band.loc[stored.index, "tau_m_ms"])
+
+
+def test_stored_monte_carlo_reference_is_least_squares_on_the_perfect_camera_record():
+    # notebook 06 recomputes this reference and sets it beside the stored camera-record fits
+    reference = fit_ls(studies.noise_free_record(), delay=8)
+    stored = studies.load_studies()["monte_carlo_coefficients"]
+    first = stored.query("seed == 0 and method == 'ls'").set_index(["line", "coefficient"])
+    np.testing.assert_allclose(first["reference"],
+                               reference.coefficients.unstack().loc[first.index])

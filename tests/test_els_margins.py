@@ -63,3 +63,25 @@ def test_prbs_spectrum_figure_marks_both_frequencies():
     fig = figures.plot_prbs_spectrum(f, np.ones_like(f), np.ones_like(f), 5.7, 12.3)
     xs = [ln.get_xdata()[0] for ln in fig.axes[0].lines[3:]]
     assert xs == [5.7, 12.3]
+
+
+def test_margin_stderr_is_the_delta_method_with_a_numerical_gradient():
+    """The margin's standard error: a finite-difference gradient of min Re(1/C) - 1/2
+    through the covariance fit_els keeps of c1, c2."""
+    from paperlib import datasets
+    from paperlib.identify import fit_els, spr_margin
+
+    model = fit_els(datasets.load("prbs_identification").iloc[:1500])
+    table = spr_margin(model)
+    for line in table.index:
+        c = model.noise[line].to_numpy(float)
+        grad = np.zeros(len(c))
+        for k in range(len(c)):
+            step = np.zeros(len(c))
+            step[k] = 1e-6
+            up = spr_margin(pd.DataFrame({line: c + step}, index=model.noise.index))
+            down = spr_margin(pd.DataFrame({line: c - step}, index=model.noise.index))
+            grad[k] = (up["margin"].iloc[0] - down["margin"].iloc[0]) / 2e-6
+        cov = np.asarray(model.info["noise_covariance"][line])
+        assert table.loc[line, "stderr"] == pytest.approx(np.sqrt(grad @ cov @ grad), rel=1e-3)
+    assert np.isnan(spr_margin(model.noise)["stderr"]).all()     # a bare table has none

@@ -5,8 +5,10 @@ import pandas as pd
 import pytest
 from conftest import prbs_inputs, simulate_with_equation_noise
 from scipy import signal, stats
+from scipy.optimize import least_squares
 
 from paperlib import studies
+from paperlib.datasets import load
 from paperlib.identify import (
     delay_scan,
     fit_arx_line,
@@ -19,6 +21,9 @@ from paperlib.identify import (
     spr_margin,
     structure_scan,
 )
+from paperlib.identify.common import prepare_fit
+from paperlib.identify.pem import DECREMENT_TOL, MAX_RESTARTS, _ArmaxLine, _OutputErrorLine
+from paperlib.identify.regressors import line_regressors
 from paperlib.model import OUTPUTS, PAPER_MODEL
 from paperlib.robot import DEFAULT_PARAMS
 
@@ -96,6 +101,100 @@ def test_output_error_fit_recovers_the_model_from_output_noise():
     oe = fit_pem(data, noise="oe")
     assert abs(oe.coefficients.loc["a1", "theta"] - TRUE.loc["a1", "theta"]) < 0.003
     assert oe.noise is None and oe.method == "pem-oe"
+
+
+def tight_restart_decrease(data, model, noise):
+    """Per line: how much a tight restart from the fit lowers its cost, relative.
+
+    :func:`scipy.optimize.least_squares` (``trf``, tolerances 1e-15, the module's
+    Jacobian) on the prediction errors with ``C`` as it is where ``C`` is strictly
+    stable and ``inf`` elsewhere (``trf`` then shortens its step).
+    """
+    q = len(model.noise) if noise == "armax" else 0
+    clean, delay, _ = prepare_fit(data, model.delay, 4 + q)
+    out = {}
+    for line in OUTPUTS:
+        phi, target, _ = line_regressors(clean, line, delay, validated=True)
+        prob = (_ArmaxLine if q else _OutputErrorLine)(phi, target, q)
+        x = prob.start(model.coefficients[line].to_numpy(),
+                       model.noise[line].to_numpy() if q else [])
+
+        def stable_only(x, prob=prob):
+            if prob.q and np.any(np.abs(np.roots(np.r_[1.0, x[prob.p:]])) >= 1.0):
+                return np.full(len(prob.target), np.inf)
+            return prob.residual(x)
+
+        cost = 0.5 * float(prob.residual(x) @ prob.residual(x))
+        sol = least_squares(stable_only, x, jac=prob.jacobian, method="trf", x_scale="jac",
+                            xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=2000)
+        out[line] = (cost - sol.cost) / cost
+    return out
+
+
+def check_pem_info(model):
+    """The optimality ``info`` of a converged fit_pem: every line at its minimum, and said so."""
+    info = model.info
+    for line in OUTPUTS:
+        assert info["converged"][line], (line, info["message"][line], info["decrement"][line])
+        assert info["decrement"][line] <= DECREMENT_TOL
+        assert np.isfinite(info["grad_norm"][line]) and info["grad_norm"][line] >= 0
+        eps = model.residuals[line].dropna().to_numpy()
+        assert info["cost"][line] == pytest.approx(0.5 * eps @ eps, rel=1e-12)
+        assert 0 <= info["restarts"][line] <= MAX_RESTARTS
+        assert info["status"][line] > 0 and isinstance(info["message"][line], str)
+
+
+@pytest.mark.parametrize("noise", ["armax", "oe"])
+def test_pem_stops_at_the_minimum_on_the_shipped_record(noise):
+    # the ARMAX theta line used to stop on xtol at cost 3.7349 (gradient 140 on a1),
+    # 1.2 % above its minimum 3.6884, and say it had converged
+    data = load("prbs_identification")
+    model = fit_pem(data, noise=noise)
+    check_pem_info(model)
+    for line, decrease in tight_restart_decrease(data, model, noise).items():
+        assert decrease < 1e-6, (line, decrease)
+    if noise == "armax":
+        roots = np.abs(model.info["noise_roots"]["theta"])
+        assert 0.98 < roots.max() < 1.0           # near the circle, strictly inside
+
+
+@pytest.mark.parametrize("n, seed", [(3600, 1), (1500, 0)])
+def test_pem_stops_at_the_minimum_when_the_noise_model_nears_the_unit_circle(n, seed):
+    # C = 1 - 0.99 q^-1: the fitted C has a root at 0.99 or so, which the solver must
+    # approach without stepping over the circle
+    u1, u2 = prbs_inputs(n, seed, hold=2)
+    data = simulate_with_equation_noise(PAPER_MODEL, u1, u2,
+                                        {"x": 0.3, "y": 0.3, "theta": 0.003}, (-0.99,), seed)
+    model = fit_pem(data, noise_order=2)
+    check_pem_info(model)
+    for line, decrease in tight_restart_decrease(data, model, "armax").items():
+        assert decrease < 1e-6, (line, decrease)
+    for line in OUTPUTS:
+        roots = np.abs(model.info["noise_roots"][line])
+        assert np.all(roots < 1.0) and roots.max() > 0.96, (line, roots)
+
+
+def test_pem_says_when_its_minimum_lies_on_the_unit_circle():
+    # on this record the cost of the x line falls all the way to a root of C on the
+    # circle: no stable C is a minimum, so the fit must not say it converged
+    u1, u2 = prbs_inputs(1500, 2, hold=2)
+    data = simulate_with_equation_noise(PAPER_MODEL, u1, u2,
+                                        {"x": 0.3, "y": 0.3, "theta": 0.003}, (-0.99,), 2)
+    model = fit_pem(data, noise_order=2)
+    assert not model.info["converged"]["x"]
+    assert model.info["decrement"]["x"] > DECREMENT_TOL
+    assert 0 < model.info["restarts"]["x"] <= MAX_RESTARTS
+    assert np.all(np.abs(model.info["noise_roots"]["x"]) < 1.0)
+    assert model.info["converged"]["theta"]
+
+
+@pytest.mark.parametrize("noise", ["armax", "oe"])
+def test_pem_out_of_evaluations_is_not_converged(noise):
+    model = fit_pem(load("prbs_identification"), noise=noise, max_nfev=2)
+    for line in OUTPUTS:
+        assert not model.info["converged"][line]
+        assert model.info["nfev"][line] <= 2 and model.info["status"][line] == 0
+        assert model.info["decrement"][line] > DECREMENT_TOL
 
 
 def test_reflection_keeps_the_spectrum_and_moves_roots_inside():

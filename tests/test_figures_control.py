@@ -1,4 +1,4 @@
-"""Figures of notebook 08: Fig. 10 and the disturbance, mismatch and camera-noise panels."""
+"""Figures of notebook 09: Fig. 10 and the disturbance, mismatch and camera-noise panels."""
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -93,7 +93,7 @@ def test_settling_vs_gain_one_curve_per_loop_and_the_target_line():
 
 
 def test_settling_vs_gain_draws_a_wide_sweep():
-    # exercise 5 of notebook 08: 7 horizons x 3 factors, more curves than line styles
+    # exercise 5 of notebook 09: 7 horizons x 3 factors, more curves than line styles
     rows = [{"scheme": "predictor", "horizon": h, "factor": f, "kp": k, "settling_median": 0.5,
              "settled": True} for h in range(1, 8) for f in (4.0, 16.0, 64.0) for k in (0.01, 0.02)]
     rows.append({"scheme": "none", "horizon": 0, "factor": 4.0, "kp": 0.01,

@@ -1,4 +1,4 @@
-"""Figures of notebook 06: root loci and the critical gain against the delay."""
+"""Figures of notebook 07: root loci and the critical gain against the delay."""
 
 import control
 import matplotlib.pyplot as plt

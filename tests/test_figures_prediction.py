@@ -1,4 +1,4 @@
-"""Figures of notebook 07: the block diagram, the predicted trajectory, the error curves."""
+"""Figures of notebook 08: the block diagram, the predicted trajectory, the error curves."""
 
 import matplotlib.pyplot as plt
 import numpy as np

@@ -23,7 +23,8 @@ def _source(cell):
 
 def test_the_notebooks_are_numbered_in_teaching_order():
     names = [p.name[:2] for p in NOTEBOOKS]
-    assert names == ["01", "02", "03", "04", "05", "06", "07", "08", "09", "10"]
+    assert names == ["01", "02", "03", "04", "05", "06", "07", "08", "09", "10",
+                     "11"]
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)

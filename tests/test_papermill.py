@@ -1,6 +1,6 @@
 """A parameterised run: papermill injects a parameter and the notebook uses it.
 
-Notebook 09 reruns with another model gain error (its ``gain_error``
+Notebook 10 reruns with another model gain error (its ``gain_error``
 parameter, used by the delay-mismatch sweep of section 4) into a temporary
 folder, with its figures written there too (``PAPERLIB_FIGURES``).
 """
@@ -14,7 +14,7 @@ import pytest
 papermill = pytest.importorskip("papermill")
 
 NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
-NOTEBOOK = NOTEBOOKS / "09_what_if.ipynb"
+NOTEBOOK = NOTEBOOKS / "10_what_if.ipynb"
 MARKER = "with the right delay"          # the printed IAE lines of section 4
 
 
@@ -38,8 +38,8 @@ def _iae(text):
 def test_parameterised_run_uses_the_injected_parameter(tmp_path, monkeypatch):
     monkeypatch.setenv("PAPERLIB_FIGURES", str(tmp_path / "figures"))
     monkeypatch.setenv("MPLBACKEND", "Agg")
-    out = tmp_path / "09_gain_error.ipynb"
-    # Each cell of notebook 09 takes a few seconds; the limits make a kernel that stops
+    out = tmp_path / "10_gain_error.ipynb"
+    # Each cell of notebook 10 takes a few seconds; the limits make a kernel that stops
     # answering fail this test instead of leaving it waiting (papermill waits forever
     # by default).
     papermill.execute_notebook(str(NOTEBOOK), str(out), parameters={"gain_error": 0.5},
@@ -63,5 +63,5 @@ def test_parameterised_run_uses_the_injected_parameter(tmp_path, monkeypatch):
     assert any(a[1] != b[1] for a, b in zip(iae_new, iae_old, strict=True))
 
     written = {p.name for p in (tmp_path / "figures").glob("*.png")}
-    assert "nb09_delay_mismatch.png" in written
-    assert (tmp_path / "figures" / "summary" / "09_what_if.json").exists()
+    assert "nb10_delay_mismatch.png" in written
+    assert (tmp_path / "figures" / "summary" / "10_what_if.json").exists()

@@ -1,4 +1,4 @@
-"""Figures of notebook 08: orientation control with and without dead-time compensation (Fig. 10)."""
+"""Figures of notebook 09: orientation control with and without dead-time compensation (Fig. 10)."""
 
 from __future__ import annotations
 

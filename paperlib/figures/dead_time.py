@@ -1,4 +1,4 @@
-"""Figures of notebook 06: root loci with and without the dead time (Figs. 6, 7),
+"""Figures of notebook 07: root loci with and without the dead time (Figs. 6, 7),
 and the stability limit against the delay."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Figures of notebook 07: the predictor's block diagram (Fig. 8), the predicted
+"""Figures of notebook 08: the predictor's block diagram (Fig. 8), the predicted
 trajectory (Fig. 9) and the prediction error against the horizon."""
 
 from __future__ import annotations

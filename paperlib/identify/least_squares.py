@@ -182,6 +182,7 @@ class _LineSolver:
         t = np.eye(k)
         t[:self.p, :self.p] = self.m_inv
         cov = t @ cov @ t.T
+        self.covariance = cov              # kept for the noise block (spr_margin's stderr)
         return np.sqrt(np.clip(np.diag(cov), 0.0, None)), float(np.sqrt(sigma2))
 
 
@@ -288,7 +289,8 @@ def _fit(data: pd.DataFrame, delay: int, iterations: int, noise_order: int,
     residuals = pd.DataFrame(np.nan, index=data.index, columns=list(OUTPUTS))
     history, buffer = [], None
     info = {"n_used": None, "rows": None, "condition": {}, "sigma": {},
-            "iterations": {}, "noise_dropped": {}, "noise_stderr": {}}
+            "iterations": {}, "noise_dropped": {}, "noise_stderr": {},
+            "noise_covariance": {}}
     for line in OUTPUTS:
         phi, target, rows = line_regressors(clean, line, delay, validated=True)
         solver = _LineSolver(phi, target, line, q=q, buffer=buffer)
@@ -330,6 +332,8 @@ def _fit(data: pd.DataFrame, delay: int, iterations: int, noise_order: int,
         info["iterations"][line] = done
         info["noise_dropped"][line] = dropped
         info["noise_stderr"][line] = se[solver.p:] if q_active else np.full(q, np.nan)
+        info["noise_covariance"][line] = (solver.covariance[solver.p:, solver.p:] if q_active
+                                          else np.full((q, q), np.nan))
         info["n_used"], info["rows"] = len(rows), (int(rows[0]), int(rows[-1]))
     index = list(COEFFICIENT_NAMES)
     result = dict(
@@ -350,6 +354,7 @@ def _fit(data: pd.DataFrame, delay: int, iterations: int, noise_order: int,
                                         "re-estimate with the lagged residuals of the previous one")
     else:
         del info["iterations"], info["noise_dropped"], info["noise_stderr"]
+        del info["noise_covariance"]
     return RobotModel(**result)
 
 
@@ -375,7 +380,18 @@ def spr_margin(noise: pd.DataFrame | RobotModel, n_grid: int = 4096) -> pd.DataF
     -------
     pandas.DataFrame
         Index: the lines; columns ``margin`` (the minimum of
-        ``Re(1/C) - 1/2``) and ``omega`` [rad/sample], where it is reached.
+        ``Re(1/C) - 1/2``), ``omega`` [rad/sample], where it is reached, and
+        ``stderr``: the margin's standard error by the delta method from the
+        covariance of the estimated ``c1..cq`` (``fit_els`` keeps it in
+        ``info["noise_covariance"]``; NaN for a bare table). The margin is that
+        of the *estimated* C: a margin within about two standard errors of 0 does
+        not tell on which side the true C lies.
+
+    Notes
+    -----
+    At the minimising frequency the derivative of the minimum is the partial
+    derivative (envelope theorem): ``d Re(1/C) / d c_k = Re(-e^{-jk w} / C(e^{jw})^2)``,
+    and ``stderr = sqrt(g^T Cov(c) g)``.
     """
     table = getattr(noise, "noise", noise)
     if not isinstance(table, pd.DataFrame):
@@ -385,8 +401,18 @@ def spr_margin(noise: pd.DataFrame | RobotModel, n_grid: int = 4096) -> pd.DataF
     omega = np.linspace(0.0, np.pi, n_grid)
     values = _inverse_c_real(table.to_numpy(dtype=float).T, omega) - 0.5
     i = np.argmin(values, axis=1)
-    return pd.DataFrame({"margin": values[np.arange(len(i)), i], "omega": omega[i]},
-                        index=table.columns)
+    stderr = np.full(len(i), np.nan)
+    covariance = noise.info.get("noise_covariance") if isinstance(noise, RobotModel) else None
+    if covariance is not None:
+        c = table.to_numpy(dtype=float).T
+        k = np.arange(1, c.shape[1] + 1)
+        for j, line in enumerate(table.columns):
+            z = np.exp(-1j * k * omega[i[j]])                  # e^{-jkw*}
+            grad = (-z / (1.0 + c[j] @ z) ** 2).real
+            cov = np.asarray(covariance[line], dtype=float)
+            stderr[j] = float(np.sqrt(grad @ cov @ grad))
+    return pd.DataFrame({"margin": values[np.arange(len(i)), i], "omega": omega[i],
+                         "stderr": stderr}, index=table.columns)
 
 
 def _inverse_c_real(c: np.ndarray, omega: np.ndarray) -> np.ndarray:

@@ -28,7 +28,17 @@ solved in the velocity basis of least squares
 Jacobian and the root reflection that keeps ``C`` stable are written here:
 no library fits this structure (two lines are nonlinear in theta), though
 each solve is textbook (Ljung, *System Identification*, 2nd ed., ch. 7 and 10).
+
+A step to a ``C`` with a root on or outside the unit circle is rejected, so
+the solver only stands on strictly stable noise models, however close to the
+circle the minimum lies. A fit has converged when a Gauss-Newton step from it
+would lower the cost by less than :data:`DECREMENT_TOL` relative (first-order
+optimality, :func:`_optimality`); when the solver stops on a short step or a
+flat cost before that, it is restarted from where it stopped with tight
+tolerances, at most :data:`MAX_RESTARTS` times.
 """
+
+from functools import partial
 
 import numpy as np
 import pandas as pd
@@ -46,8 +56,8 @@ from .regressors import (
     velocity_regressors,
 )
 
-__all__ = ["NOISE_MODELS", "fit_pem", "lagged_simulation", "reflect_into_unit_circle",
-           "simulate_line"]
+__all__ = ["DECREMENT_TOL", "MAX_RESTARTS", "NOISE_MODELS", "fit_pem", "lagged_simulation",
+           "reflect_into_unit_circle", "simulate_line"]
 
 #: Noise models accepted by :func:`fit_pem`.
 NOISE_MODELS = ("armax", "oe")
@@ -139,6 +149,60 @@ def lagged_simulation(yhat: np.ndarray, initial: ArrayLike, na: int = NA) -> np.
     return lags
 
 
+#: Factor on the prediction errors of a noise model that is not strictly stable: such a point
+#: costs a million times its reflected (stable) model, far above where the solver stands (at
+#: most the cost of the ELS start), so a step there is rejected and the next one is shorter.
+_BARRIER = 1e3
+
+#: The convergence test of :func:`fit_pem`: a Gauss-Newton step from the fit would lower the
+#: cost by less than this fraction (first-order optimality, see :func:`_optimality`).
+DECREMENT_TOL = 1e-10
+
+#: Most restarts of the solver (tight tolerances, from where it stopped) that :func:`fit_pem`
+#: makes on a line whose fit fails the convergence test.
+MAX_RESTARTS = 5
+
+
+def _strictly_stable(poly):
+    """Every root of the monic ``poly`` strictly inside the unit circle."""
+    return len(poly) == 1 or bool(np.all(np.abs(np.roots(poly)) < 1.0))
+
+
+def _optimality(eps, jac, target):
+    """Cost, gradient and Gauss-Newton decrement of a line at a fit.
+
+    Parameters
+    ----------
+    eps : numpy.ndarray, shape (n,)
+        Errors at the fit (units of the line).
+    jac : numpy.ndarray, shape (n, m)
+        Their Jacobian.
+    target : numpy.ndarray, shape (n,)
+        What the fit explains. It sets a floor under the cost,
+        ``0.5 (1e-6 ||target||)^2`` (the cost of a fit exact to a part per
+        million): on noiseless data the cost is rounding, and what a step
+        could still remove from it is measured against the floor instead.
+
+    Returns
+    -------
+    tuple
+        ``cost = 0.5 eps^T eps``; ``grad_norm = ||J^T eps||_inf``;
+        ``decrement = 0.5 ||P_J eps||^2 / max(cost, floor)``, with ``P_J``
+        the projection on the columns of ``J``: the fraction of the cost a
+        Gauss-Newton step would remove, ``g^T (J^T J)^-1 g / (2 cost)`` with
+        ``g = J^T eps``. It is the gradient norm in the metric of ``J^T J``
+        relative to the cost, so it does not depend on the units of the
+        parameters or of the line, and it is zero at a stationary point;
+        ``step``, the Gauss-Newton step (``x - step`` is its point).
+    """
+    cost = 0.5 * float(eps @ eps)
+    grad = jac.T @ eps
+    step = np.linalg.lstsq(jac, eps, rcond=None)[0]
+    floor = 0.5 * (1e-6 * float(np.linalg.norm(target))) ** 2
+    decrement = 0.5 * max(float(grad @ step), 0.0) / max(cost, floor, np.finfo(float).tiny)
+    return cost, float(np.abs(grad).max()), decrement, step
+
+
 def _lagged(values, j):
     """``values`` delayed by ``j`` samples, zero before the start."""
     out = np.zeros_like(values)
@@ -195,7 +259,13 @@ class _ArmaxLine:
         Parameters
         ----------
         x : numpy.ndarray, shape (p + q,)
-            Solver parameters; ``C`` is reflected into the unit circle first.
+            Solver parameters. Where a root of ``C`` is on or outside the unit
+            circle the errors are those of the reflected ``C``
+            (:func:`reflect_into_unit_circle`) times :data:`_BARRIER`: the
+            solver rejects such a step and shortens the next one, so it only
+            ever stands on a strictly stable ``C`` (where :meth:`jacobian` is
+            the derivative of this residual) and can approach the circle as
+            closely as the minimum lies.
 
         Returns
         -------
@@ -204,7 +274,10 @@ class _ArmaxLine:
             ([px] for x and y, [rad] for theta).
         """
         w = self.target - self.basis @ x[:self.p]
-        return lazy.scipy_signal().lfilter([1.0], self._c(x), w)
+        c = np.r_[1.0, x[self.p:]]
+        if _strictly_stable(c):
+            return lazy.scipy_signal().lfilter([1.0], c, w)
+        return _BARRIER * lazy.scipy_signal().lfilter([1.0], reflect_into_unit_circle(c), w)
 
     def jacobian(self, x):
         """Derivatives of :meth:`residual` with respect to ``x``.
@@ -336,6 +409,15 @@ class _OutputErrorLine:
         return np.eye(self.p)
 
 
+def _state(prob, x):
+    """The fit at the solver's ``x``: ``C`` reflected inside, errors, Jacobian, optimality."""
+    if prob.q:
+        c = reflect_into_unit_circle(np.r_[1.0, x[prob.p:]])
+        x = np.r_[x[:prob.p], c[1:]]
+    eps, jac = prob.residual(x), prob.jacobian(x)
+    return x, eps, jac, _optimality(eps, jac, prob.target)
+
+
 def fit_pem(data: pd.DataFrame, delay: int = paper.DELAY, noise: str = "armax",
             noise_order: int = 2, max_nfev: int = 100) -> RobotModel:
     """Prediction-error estimate of the eq. (4) model, each line on its own.
@@ -354,7 +436,7 @@ def fit_pem(data: pd.DataFrame, delay: int = paper.DELAY, noise: str = "armax",
     noise_order : int
         Order ``q`` of ``C(q)``, >= 1 (``"armax"`` only).
     max_nfev : int
-        Most evaluations of the prediction errors per line.
+        Most evaluations of the prediction errors per line, restarts included.
 
     Returns
     -------
@@ -365,9 +447,15 @@ def fit_pem(data: pd.DataFrame, delay: int = paper.DELAY, noise: str = "armax",
         optimum, ``sqrt(diag(s^2 (J^T J)^-1))`` with ``s^2`` the error variance;
         ``.residuals``: the prediction errors (one-step for ARMAX, simulation
         for OE), NaN for the first ``max(2, d)`` rows; ``.info``: per line
-        ``converged``, ``nfev``, ``message``, ``sigma``, the roots of ``C``
-        (``noise_roots``), the noise-coefficient standard errors, and
-        ``start`` (the ELS estimate it started from).
+        ``converged`` (True only when the fit passes the gradient test:
+        ``decrement <= DECREMENT_TOL``), ``cost`` (``0.5 sum eps^2``),
+        ``grad_norm`` (``||J^T eps||_inf``), ``decrement`` (the fraction of
+        the cost a Gauss-Newton step would still remove), ``restarts`` (of
+        the solver, tight, from where it had stopped short of the test; at
+        most ``MAX_RESTARTS``), ``nfev`` (all runs), ``status`` and
+        ``message`` (of :func:`scipy.optimize.least_squares`, last run),
+        ``sigma``, the roots of ``C`` (``noise_roots``), the noise-coefficient
+        standard errors, and ``start`` (the ELS estimate it started from).
 
     Raises
     ------
@@ -387,22 +475,41 @@ def fit_pem(data: pd.DataFrame, delay: int = paper.DELAY, noise: str = "armax",
     problem = _ArmaxLine if noise == "armax" else _OutputErrorLine
     coefficients, stderr, noise_coef = {}, {}, {}
     residuals = pd.DataFrame(np.nan, index=data.index, columns=list(OUTPUTS))
-    info = {"noise_model": noise, "start": "els", "converged": {}, "nfev": {}, "message": {},
+    info = {"noise_model": noise, "start": "els", "converged": {}, "nfev": {}, "status": {},
+            "message": {}, "restarts": {}, "cost": {}, "grad_norm": {}, "decrement": {},
             "sigma": {}, "noise_roots": {}, "noise_stderr": {}}
     for line in OUTPUTS:
         phi, target, rows = line_regressors(clean, line, delay, validated=True)
         prob = problem(phi, target, q)
         c0 = reflect_into_unit_circle(np.r_[1.0, start.noise[line].to_numpy()])[1:]
         x0 = prob.start(start.coefficients[line].to_numpy(), c0)
-        sol = least_squares(prob.residual, x0, jac=prob.jacobian, method="lm",
-                                     x_scale="jac", max_nfev=max_nfev,
-                                     xtol=1e-12, ftol=1e-12, gtol=1e-12)
-        x = sol.x
-        if q:
-            c = reflect_into_unit_circle(np.r_[1.0, x[prob.p:]])
-            x = np.r_[x[:prob.p], c[1:]]
-        eps = prob.residual(x)
-        jac = prob.jacobian(x)
+        solve = partial(least_squares, prob.residual, jac=prob.jacobian, method="lm",
+                        x_scale="jac")
+        sol = solve(x0, max_nfev=max_nfev, xtol=1e-12, ftol=1e-12, gtol=1e-12)
+        nfev, restarts = int(sol.nfev), 0
+        x, eps, jac, (cost, grad_norm, decrement, step) = _state(prob, sol.x)
+        # Levenberg-Marquardt stops on a short step (xtol) or a small change of the cost (ftol)
+        # also where its step bound has shrunk far from the minimum (a noise model near the
+        # unit circle): restart it from there, tight, until the gradient test passes.
+        while (decrement > DECREMENT_TOL and sol.status != 0 and nfev < max_nfev
+               and restarts < MAX_RESTARTS):
+            sol = solve(x, max_nfev=max_nfev - nfev, xtol=1e-15, ftol=1e-15, gtol=1e-15)
+            nfev, restarts = nfev + int(sol.nfev), restarts + 1
+            before = cost
+            x, eps, jac, (cost, grad_norm, decrement, step) = _state(prob, sol.x)
+            if not cost < before:                          # no progress: it will not move
+                break
+        # A converged fit is within DECREMENT_TOL of the minimum, not on it: up to two
+        # Gauss-Newton steps (one evaluation each, kept while they lower the cost) take it
+        # there to rounding, so its last digits do not depend on where the solver stopped.
+        for _ in range(2):
+            if not (decrement <= DECREMENT_TOL and nfev < max_nfev):
+                break
+            trial = _state(prob, x - step)
+            nfev += 1
+            if not trial[3][0] < cost:
+                break
+            x, eps, jac, (cost, grad_norm, decrement, step) = trial
         dof = len(eps) - len(x)
         sigma2 = float(eps @ eps) / dof
         cov = sigma2 * np.linalg.pinv(jac.T @ jac)
@@ -413,9 +520,14 @@ def fit_pem(data: pd.DataFrame, delay: int = paper.DELAY, noise: str = "armax",
         values = np.full(len(clean), np.nan)
         values[rows] = eps
         residuals[line] = values
-        info["converged"][line] = bool(sol.status > 0)
-        info["nfev"][line] = int(sol.nfev)
+        info["converged"][line] = bool(decrement <= DECREMENT_TOL)
+        info["nfev"][line] = nfev
+        info["status"][line] = int(sol.status)
         info["message"][line] = sol.message
+        info["restarts"][line] = restarts
+        info["cost"][line] = cost
+        info["grad_norm"][line] = grad_norm
+        info["decrement"][line] = decrement
         info["sigma"][line] = float(np.sqrt(sigma2))
         if q:
             noise_coef[line] = x[prob.p:]

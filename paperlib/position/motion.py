@@ -40,7 +40,7 @@ def heading_step_gains(model: RobotModel = PAPER_MODEL, horizon: int | None = No
                        max_settling: float = paper.STEP_DURATION_S / 2,
                        factor: float = SIMC_INTEGRAL_FACTOR
                        ) -> dict[str, tuple[float, float]]:
-    """PI gains of the heading step, without and with the predictor, by notebook 08's rule.
+    """PI gains of the heading step, without and with the predictor, by notebook 09's rule.
 
     The SIMC-line search of :func:`paperlib.orientation.tuning.tune_pi_simc` on the model
     with integer commands and the camera's heading noise (least mean IAE with

@@ -1,7 +1,7 @@
 """Section 3 of the paper on the simulated robot: identification studies.
 
 Each function runs a small, seeded study on :class:`paperlib.robot.VirtualRobot`
-and returns a tidy table; notebooks 02 and 05 print and plot them (the sampling-time
+and returns a tidy table; notebooks 02 and 06 print and plot them (the sampling-time
 rule is in :mod:`paperlib.studies.sampling_time`, the camera-noise studies in
 :mod:`~paperlib.studies.monte_carlo` and :mod:`~paperlib.studies.robot_effects`,
 the records they all start from in :mod:`~paperlib.studies.records`).

@@ -11,7 +11,7 @@ sources of records:
   **noise-free reference** (least squares on it: the best the eq. (4) structure
   can do on this robot) and any number of **camera records**
   (:func:`~paperlib.studies.records.camera_view`), each with its own noise seed.
-* :func:`coloured_records` - beyond the paper (notebook 09): eq. (4) itself with
+* :func:`coloured_records` - beyond the paper (notebook 10): eq. (4) itself with
   coloured equation noise at several levels
   (:func:`~paperlib.studies.records.simulate_coloured`); the reference is the
   true model.

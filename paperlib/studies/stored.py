@@ -195,11 +195,20 @@ def check_studies(folder: str | os.PathLike | None = None) -> list[str]:
             if "seed" in fresh:
                 table = table[table["seed"].isin(fresh["seed"].unique())]
             table = table.head(len(fresh)).reset_index(drop=True)
+            # The iterative fits (PEM) stop on their minimum to rounding (the gradient test
+            # of fit_pem, then Gauss-Newton steps): records changed by one rounding (4e-16
+            # relative noise on x, y, theta) move every column by < 1e-11 relative, so
+            # 1e-9 leaves room for another BLAS build. Not the noise-free output-error fits
+            # of the amplitude study: their cost (the error of simulating an integrating
+            # output) is flat to rounding over ~1e-7 of the x line's a1, which that change
+            # of the records moves by up to 9e-8 (and a BLAS build by 1.5e-7): 1e-6 there.
+            loose = (fresh["method"].to_numpy() == "noise-free-oe" if "method" in fresh
+                     else np.zeros(len(fresh), dtype=bool))
+            rtol = np.where(loose, 1e-6, 1e-9)
             for column in fresh.columns:
                 a, b = fresh[column].to_numpy(), table[column].to_numpy()
-                # The tables hold iterative fits (PEM, output error) whose last digits move
-                # with the BLAS build (1.5e-7 on one noise-free output-error fit): 1e-6.
-                same = (np.allclose(a.astype(float), b.astype(float), rtol=1e-6, atol=1e-9)
+                same = (bool(np.isclose(a.astype(float), b.astype(float), rtol=rtol,
+                                        atol=1e-9).all())
                         if np.issubdtype(a.dtype, np.number) else bool((a == b).all()))
                 if not same:
                     problems.append(f"{table_name}.csv: column {column!r} differs from a fresh "

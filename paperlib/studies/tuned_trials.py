@@ -1,8 +1,8 @@
 """Tune by one rule on a model, then run on the VirtualRobot: loops compared by their medians.
 
-The comparisons of notebook 09 beyond the paper: the loops of one or several
+The comparisons of notebook 10 beyond the paper: the loops of one or several
 controller models (eq. 5, or a model identified from the data), each PI tuned
-by the rule of notebook 08 on its own model (:data:`ROBOT_RULE`,
+by the rule of notebook 09 on its own model (:data:`ROBOT_RULE`,
 :func:`tune_schemes`), then run on the robot over many camera seeds with that
 model in the predictor (:func:`tune_and_trial`) and summarised as medians with
 their interquartile range (:func:`trial_summary`). :func:`integrator_leak` and
@@ -25,7 +25,7 @@ from .robot_loops import robot_trials
 __all__ = ["ROBOT_RULE", "SUMMARY_METRICS", "format_summary", "integrator_leak", "model_ratios",
            "seeds_lower", "trial_summary", "tune_and_trial", "tune_schemes", "with_theta_sum"]
 
-#: The tuning rule of notebook 08 (its default parameters), as keywords of
+#: The tuning rule of notebook 09 (its default parameters), as keywords of
 #: :func:`paperlib.orientation.tune_pi_simc`: eq. (5) or another model with integer commands and
 #: the camera's 0.02 rad of heading noise over the seeds 1000..1009, SIMC integral time,
 #: least mean IAE with overshoot <= 25 % and 5 % settling within half the 15 s step.

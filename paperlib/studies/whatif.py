@@ -253,8 +253,8 @@ def prediction_noise_gain(model: RobotModel, process_stds: Mapping[str, float | 
 
 def what_if_summary(*, limits: pd.DataFrame, near: pd.DataFrame, mismatch: pd.DataFrame,
                     bias_table: pd.DataFrame, robot: pd.DataFrame, delay: int, n_seeds: int,
-                    notebook: str = "09_what_if") -> "Summary":
-    """The numbers of notebook 09 beside the paper's, as a :class:`paperlib.datasets.Summary`.
+                    notebook: str = "10_what_if") -> "Summary":
+    """The numbers of notebook 10 beside the paper's, as a :class:`paperlib.datasets.Summary`.
 
     Parameters
     ----------
@@ -324,5 +324,5 @@ def what_if_summary(*, limits: pd.DataFrame, near: pd.DataFrame, mismatch: pd.Da
         shown = [s for s in ("none", "predictor", "smith") if s in pem.index and s in eq5.index]
         rec.add("robot, median IAE with the PEM model / eq. (5): " + ", ".join(shown), None,
                 ", ".join(f"{pem.loc[s, 'iae']:.3f} / {eq5.loc[s, 'iae']:.3f}" for s in shown),
-                "rad s", f"each tuned by notebook 08's rule on its model, {runs} seeds")
+                "rad s", f"each tuned by notebook 09's rule on its model, {runs} seeds")
     return rec

@@ -44,7 +44,7 @@ def test_front_page_is_the_readme_with_the_table_of_contents(page):
 
 
 def test_notebook_page_typesets_equations_and_shows_its_figures(page):
-    images = _load(page, HTML / "notebooks" / "06_dead_time_root_locus.html")
+    images = _load(page, HTML / "notebooks" / "07_dead_time_root_locus.html")
     assert images >= 3
     page.wait_for_function("() => window.MathJax && MathJax.startup && MathJax.startup.promise",
                            timeout=30_000)
@@ -58,7 +58,7 @@ def test_notebook_page_typesets_equations_and_shows_its_figures(page):
 
 
 def test_what_if_page_shows_the_panel_picture(page):
-    _load(page, HTML / "notebooks" / "09_what_if.html")
+    _load(page, HTML / "notebooks" / "10_what_if.html")
     panel = page.locator("div.cell:has(.cell_input:has-text('interactive_panel')) .cell_output")
     assert panel.count() == 1
     assert panel.locator("img").count() == 1                  # the picture, loaded (see _load)
