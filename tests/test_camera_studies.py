@@ -71,6 +71,22 @@ def test_whiteness_table_accepts_white_residuals_and_counts_the_noise_parameters
                                expected["statistic"].to_numpy())
 
 
+def test_whiteness_table_tests_els_on_its_own_prediction_errors_given_the_estimation_record():
+    data = _arx_data(sigma=0.5, seed=1)
+    val = _arx_data(sigma=0.5, seed=2)
+    models = {"LS": fit_ls(data), "ELS": identify.fit_els(data, iterations=3),
+              "PEM": fit_pem(data)}
+    plain = identify.whiteness_table(models, val, lags=20)
+    table = identify.whiteness_table(models, val, lags=20, estimation=data)
+    own = identify.validation_residuals(models["ELS"], data, whiten=True)
+    np.testing.assert_allclose(table.loc[("estimation", "ELS"), "Q"].to_numpy(),
+                               ljung_box(own, lags=20, fitted=2)["statistic"].to_numpy())
+    # LS and PEM residuals already are their own one-step errors; the other rows are unchanged
+    rest = [key for key in table.index if key != ("estimation", "ELS")]
+    np.testing.assert_allclose(table.loc[rest].to_numpy(dtype=float),
+                               plain.loc[rest].to_numpy(dtype=float), rtol=1e-9)
+
+
 def test_monte_carlo_summaries_are_the_mean_and_spread_over_seeds():
     rows = [(seed, "ls", "x", "a1", 1.0 + e, 0.1, 1.0) for seed, e in enumerate([0.1, 0.3])]
     table = pd.DataFrame(rows, columns=["seed", "method", "line", "coefficient", "value",

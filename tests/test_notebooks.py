@@ -71,3 +71,18 @@ def test_papermill_sees_every_parameter(path):
                 for t in node.targets if isinstance(t, ast.Name)}
     assert assigned, "the parameters cell assigns something"
     assert set(papermill.inspect_notebook(str(path))) == assigned
+
+
+CODE_LINE_LENGTH = 88   # a book column and a projector; ruff's E501 is off for notebooks
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+def test_code_lines_fit_a_book_column(path):
+    long = [f"{path.name}, cell {index} (id {cell.get('id', '?')}), line {number}: "
+            f"{len(line)} characters: {line.strip()[:60]}"
+            for index, cell in enumerate(_cells(path)) if cell["cell_type"] == "code"
+            for number, line in enumerate(_source(cell).splitlines(), 1)
+            if len(line) > CODE_LINE_LENGTH]
+    assert not long, (f"{len(long)} code lines longer than {CODE_LINE_LENGTH} characters "
+                      "(ruff format --line-length 88, then split what is left):\n"
+                      + "\n".join(long))

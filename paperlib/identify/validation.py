@@ -440,14 +440,21 @@ def whiteness_summary(corr: ResidualCorrelations) -> pd.DataFrame:
 
 
 def whiteness_table(models: Mapping[str, RobotModel], validation: pd.DataFrame,
-                    lags: int = 20) -> pd.DataFrame:
+                    lags: int = 20, estimation: pd.DataFrame | None = None) -> pd.DataFrame:
     """Ljung-Box whiteness tests of several models, on the estimation and an unseen record.
 
-    For each model: its own residuals on the estimation record (for ELS and
+    For each model: its residuals on the estimation record (for ELS and
     PEM the innovations left by their noise model ``C``; the degrees of
     freedom lose the ``q`` noise parameters), its raw one-step errors on
     ``validation``, and, for a model with a noise model, those errors
     filtered by ``1 / C(q)`` (:func:`validation_residuals`).
+
+    Without ``estimation`` the estimation row is ``model.residuals``: for ELS
+    that is the residual of its last regression, whose noise regressors are the
+    previous iteration's residuals, not the model's own prediction errors. Give
+    the estimation record to test every model on its own one-step errors there,
+    filtered by its final ``1 / C(q)`` (``validation_residuals(model,
+    estimation, whiten=True)``; for PEM, LS and IV the same as ``model.residuals``).
 
     Parameters
     ----------
@@ -457,6 +464,8 @@ def whiteness_table(models: Mapping[str, RobotModel], validation: pd.DataFrame,
         A record the fits never saw (data schema).
     lags : int
         Lags of the test [samples].
+    estimation : pandas.DataFrame, optional
+        The record the models were fitted on (data schema); see above.
 
     Returns
     -------
@@ -471,7 +480,9 @@ def whiteness_table(models: Mapping[str, RobotModel], validation: pd.DataFrame,
     sets = []
     for name, model in models.items():
         q = 0 if model.noise is None else len(model.noise)
-        sets.append(("estimation", name, model.residuals, q))
+        own = (model.residuals if estimation is None else
+               validation_residuals(model, estimation, whiten=model.noise is not None))
+        sets.append(("estimation", name, own, q))
         sets.append(("validation raw", name, validation_residuals(model, validation), 0))
         if model.noise is not None:
             sets.append(("validation 1/C", name,

@@ -8,8 +8,9 @@ sources of records:
 * :func:`camera_records` - section 3.1 on the simulated robot. The robot's physics
   does not depend on the camera: one run with a *perfect camera*
   (:func:`~paperlib.studies.records.noise_free_record`) gives both the
-  **noise-free reference** (least squares on it: the best the eq. (4) structure
-  can do on this robot) and any number of **camera records**
+  **noise-free reference** (least squares on it: the best eq. (4) fit by the
+  least-squares criterion; each other estimator has its own best on that record)
+  and any number of **camera records**
   (:func:`~paperlib.studies.records.camera_view`), each with its own noise seed.
 * :func:`coloured_records` - beyond the paper (notebook 10): eq. (4) itself with
   coloured equation noise at several levels

@@ -45,9 +45,11 @@ def amplitude_study(amplitudes: Iterable[float] = (3.0, 10.0, 30.0),
 
     For each amplitude the wall-free PRBS experiment is run once with a
     perfect camera. Least squares on it (``method="noise-free"``) shows how
-    the best eq. (4) fit changes with the amplitude: that change is the
-    robot's nonlinearity (dry friction, ...), since there are neither noise
-    nor walls. Each seed then gives a camera record of the same motion,
+    the least-squares fit of eq. (4) changes with the amplitude, with neither
+    noise nor walls: that change mixes the robot's nonlinearity (dry friction,
+    ...) with the mismatch of the eq. (4) structure, which depends on the
+    criterion; the physical speed gain beside it tells the two apart. Each seed
+    then gives a camera record of the same motion,
     fitted by every method: the difference from the noise-free fit is what
     the camera noise does to that estimator at that amplitude. Beside them,
     the robot's physical speed gain at that command
