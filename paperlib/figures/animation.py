@@ -131,7 +131,7 @@ def _heading_figure(motion, robot_px, zoom_px):
 
 def animate_heading_step(motion: Mapping[str, Mapping[str, Any]], path: str | os.PathLike[str],
                          robot_px: tuple[float, float], every: int = 3, fps: float = 12,
-                         dpi: float = 60, zoom_px: float = 45.0) -> int:
+                         dpi: float = 120, zoom_px: float = 45.0) -> int:
     """Animate the heading step (Fig. 10) on the robot: true, measured and ghost poses.
 
     Parameters
@@ -256,7 +256,7 @@ def _path_figure(panels, waypoints, start, field_px, robot_px, view_px):
 def animate_path(panels: Mapping[str, Mapping[str, Any]], waypoints: ArrayLike,
                  start: ArrayLike, path: str | os.PathLike[str], field_px: tuple[float, float],
                  robot_px: tuple[float, float], view_px: tuple[float, float] = (350.0, 200.0),
-                 every: int = 6, fps: float = 10, dpi: float = 60) -> int:
+                 every: int = 6, fps: float = 10, dpi: float = 120) -> int:
     """Animate path following: per panel one robot's true, measured and ghost poses.
 
     Parameters
