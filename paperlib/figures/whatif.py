@@ -150,7 +150,8 @@ def plot_delay_mismatch(table: pd.DataFrame) -> Figure:
 def plot_stability_limits_vs_delay(table: pd.DataFrame,
                                    paper_with_delay: float = paper.CRITICAL_GAIN_WITH_DELAY,
                                    paper_no_delay: float = paper.CRITICAL_GAIN_NO_DELAY,
-                                   paper_delay: int = paper.DELAY) -> Figure:
+                                   paper_delay: int = paper.DELAY,
+                                   assumed_delay: int | None = None) -> Figure:
     """The stability limit of the loop against the delay, in both conventions.
 
     Parameters
@@ -160,7 +161,11 @@ def plot_stability_limits_vs_delay(table: pd.DataFrame,
     paper_with_delay, paper_no_delay : float
         The paper's limits read off Figs. 6 and 7 (monic locus gain).
     paper_delay : int
-        The paper's delay [samples].
+        The paper's delay [samples] (where Fig. 6's value is drawn).
+    assumed_delay : int, optional
+        The delay the fixed predictor's model assumes (the model's delay of
+        ``table``) [samples], for its label; None: the delay of ``table`` at
+        which that predictor's limit equals the right-delay one.
 
     Returns
     -------
@@ -187,8 +192,12 @@ def plot_stability_limits_vs_delay(table: pd.DataFrame,
               label=SCHEME_STYLE["none"]["short"])
     ax_p.plot(d, table["kp_predictor"], "-", color=SCHEME_STYLE["predictor"]["color"],
               label="PI + predictor, right delay")
+    if assumed_delay is None:
+        right = d[np.isclose(table["kp_predictor_fixed"], table["kp_predictor"])]
+        assumed_delay = int(right.iloc[0]) if len(right) else None
+    assumed = "the model's delay" if assumed_delay is None else f"d = {assumed_delay}"
     ax_p.plot(d, table["kp_predictor_fixed"], "s--", ms=3, color="C1",
-              label=f"PI + predictor assuming d = {paper_delay}")
+              label=f"PI + predictor assuming {assumed}")
     _log_scale(ax_p)
     ax_p.set_xlabel("true delay D [samples]")
     ax_p.set_ylabel(r"largest stable $K_p$ [u/rad]")

@@ -272,7 +272,9 @@ def what_if_summary(*, limits: pd.DataFrame, near: pd.DataFrame, mismatch: pd.Da
         ``model, scheme``, with the ``"eq. (5)"`` loops ``predictor`` and
         ``observer`` (and optionally those of an identified model ``"PEM"``).
     delay : int
-        The model's delay [samples].
+        The model's delay [samples]; the paper's 0.07 is quoted beside ours only
+        when it is the paper's (``paper.DELAY``), and the robot rows, which run
+        eq. (5) as printed, say so when it is not.
     n_seeds : int
         Records per noise level of the estimator Monte Carlo.
     notebook : str
@@ -290,9 +292,12 @@ def what_if_summary(*, limits: pd.DataFrame, near: pd.DataFrame, mismatch: pd.Da
     top = bias_table.index.get_level_values("noise_level").max()
     theta_a1 = bias_table.xs((top, "theta", "a1"), level=("noise_level", "line", "coefficient"))
     rec = Summary(notebook)
-    rec.add("critical gain with delay (monic locus, z^-7)", paper.CRITICAL_GAIN_WITH_DELAY,
+    papers = delay == paper.DELAY        # the paper's 0.07 is for its own delay only
+    rec.add(f"critical gain with delay (monic locus, z^-{delay - 1})",
+            paper.CRITICAL_GAIN_WITH_DELAY if papers else None,
             round(row.locus_gain_paper, 4), "", f"d = {delay}; {row.locus_gain:.4f} with "
-            f"z^-{delay - 2}")
+            f"z^-{delay - 2}" + ("" if papers else
+                                 f"; a what-if value (the paper's d = {paper.DELAY})"))
     rec.add("critical gain without delay", paper.CRITICAL_GAIN_NO_DELAY,
             round(float(limits.set_index("delay").locus_gain_paper.loc[1]), 4), "",
             "eq. (6) with no delay")
@@ -309,20 +314,22 @@ def what_if_summary(*, limits: pd.DataFrame, near: pd.DataFrame, mismatch: pd.Da
             f"noise level {top}, {n_seeds} records")
     eq5 = robot.loc["eq. (5)"]
     runs = int(eq5["runs"].min())
+    fixed = "" if papers else f", eq. (5) with the paper's d = {paper.DELAY}"
     rec.add("robot, median IAE observer / paper's predictor", None,
             f"{eq5.loc['observer', 'iae']:.3f} / {eq5.loc['predictor', 'iae']:.3f}", "rad s",
-            f"{DEFAULT_PARAMS.heading_noise_rad:g} rad camera, {runs} seeds")
+            f"{DEFAULT_PARAMS.heading_noise_rad:g} rad camera, {runs} seeds" + fixed)
     variance = eq5["command_variance"]
     rec.add("robot, median command variance observer / paper's predictor", None,
             f"{variance['observer'] / variance['predictor']:.2f}", "-",
-            f"u from 5 s on, {runs} seeds")
+            f"u from 5 s on, {runs} seeds" + fixed)
     ratio = eq5["settling_ratio"]
     rec.add("robot, settling ratio PI alone / loop: predictor, observer", None,
-            f"{ratio['predictor']:.2f}, {ratio['observer']:.2f}", "-", f"medians over {runs} seeds")
+            f"{ratio['predictor']:.2f}, {ratio['observer']:.2f}", "-",
+            f"medians over {runs} seeds" + fixed)
     if "PEM" in robot.index.get_level_values(0):
         pem = robot.loc["PEM"]
         shown = [s for s in ("none", "predictor", "smith") if s in pem.index and s in eq5.index]
         rec.add("robot, median IAE with the PEM model / eq. (5): " + ", ".join(shown), None,
                 ", ".join(f"{pem.loc[s, 'iae']:.3f} / {eq5.loc[s, 'iae']:.3f}" for s in shown),
-                "rad s", f"each tuned by notebook 09's rule on its model, {runs} seeds")
+                "rad s", f"each tuned by notebook 09's rule on its model, {runs} seeds" + fixed)
     return rec
