@@ -1,11 +1,11 @@
-"""Time the robot fleet, the path-following sweep of notebook 11 and the two animations.
+"""Time the robot fleet, the path-following sweep of notebook 12 and the two animations.
 
 Three figures: one control sample of ``n`` robots stepped one by one
 (``VirtualRobot.step_values``) against one sample of a ``RobotFleet`` of
 ``n`` (the same physics, batched with numpy), for n = 1, 10, 30, 90; the
-delay sweep of notebook 11 (3 feeds x 3 dead times x 10 seeds, 8 s); and the
-two GIF animations (time and size): the heading step of notebook 09 and the path
-following of notebook 11. Wall-clock and CPU time
+delay sweep of notebook 12 (3 feeds x 3 dead times x 10 seeds, 8 s); and the
+two GIF animations (time and size): the heading step of notebook 10 and the path
+following of notebook 12. Wall-clock and CPU time
 are printed side by side: on a shared machine they differ.
 
 Run: ``.venv/bin/python benchmarks/bench_fleet.py``
@@ -61,7 +61,7 @@ def main():
         _, _, fleet = timed(lambda n=n: batched(n))
         print(f"{n:6d} {1000 * single / SAMPLES:24.2f} {1000 * fleet / SAMPLES:18.2f}   (CPU)")
     (metrics, runs), wall, cpu = timed(lambda: pf.delay_sweep(WAYPOINTS, START, duration=8.0))
-    print(f"delay sweep of notebook 11, {len(metrics)} closed loops of 8 s: "
+    print(f"delay sweep of notebook 12, {len(metrics)} closed loops of 8 s: "
           f"{wall:.2f} s wall, {cpu:.2f} s CPU")
     heading = motion.heading_step_motion(motion.heading_step_gains(), duration=4.0)
     movie = {s: runs.poses(int(np.flatnonzero((runs.cases.scheme == s)

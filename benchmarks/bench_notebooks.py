@@ -1,6 +1,6 @@
 """Time every notebook, alone and two at a time, beside a measure of the machine's speed.
 
-The run-time budgets of the notebooks (all of them together, notebook 11
+The run-time budgets of the notebooks (all of them together, notebook 12
 alone) are wall-clock seconds, and a shared machine's speed moves: on the
 project's slow 2-core machine the same pure-Python robot loop has taken from
 136 to 190 us per sample on two afternoons. So this script prints, before and

@@ -40,8 +40,8 @@ HTML = BUILD / "html"
 PARTS = [
     ((1, 6), "Modelling and identification (paper sections 2-3)"),
     ((7, 8), "Dead time and prediction (paper sections 4-5)"),
-    ((9, 9), "Control (paper section 6)"),
-    ((10, 99), "Beyond the paper"),
+    ((9, 10), "Control (paper section 6)"),
+    ((11, 99), "Beyond the paper"),
 ]
 
 def notebooks():

@@ -1,4 +1,4 @@
-"""Figures and animations of notebook 11 (paperlib.figures.position, .animation)."""
+"""Figures and animations of notebook 12 (paperlib.figures.position, .animation)."""
 
 import matplotlib
 import numpy as np

@@ -1,4 +1,4 @@
-"""Figures of notebook 10: each returns a Figure with the expected panels and contents."""
+"""Figures of notebook 11: each returns a Figure with the expected panels and contents."""
 
 import matplotlib.pyplot as plt
 import numpy as np

@@ -105,7 +105,7 @@ def test_student_copies_of_every_notebook(tmp_path):
 
 def test_book_parts_follow_the_notebook_numbers(tmp_path):
     book = _script("book")
-    numbers = ("01", "03", "05", "06", "07", "08", "09", "10", "11")
+    numbers = ("01", "03", "05", "06", "07", "08", "09", "10", "11", "12")
     paths = [tmp_path / f"{n}_x.ipynb" for n in numbers]
     toc = book.table_of_contents(paths)
     assert toc["root"] == "index"
@@ -115,8 +115,9 @@ def test_book_parts_follow_the_notebook_numbers(tmp_path):
                                   "notebooks/06_x"]
     assert "sections 2-3" in captions[0] and "sections 4-5" in captions[1]
     assert parts[captions[1]] == ["notebooks/07_x", "notebooks/08_x"]
-    assert parts[captions[2]] == ["notebooks/09_x"] and "section 6" in captions[2]
-    assert parts[captions[3]] == ["notebooks/10_x", "notebooks/11_x"]
+    assert parts[captions[2]] == ["notebooks/09_x", "notebooks/10_x"]
+    assert "section 6" in captions[2]
+    assert parts[captions[3]] == ["notebooks/11_x", "notebooks/12_x"]
     assert parts["Results"] == ["summary", "ERRATA"]
 
 

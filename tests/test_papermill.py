@@ -14,7 +14,7 @@ import pytest
 papermill = pytest.importorskip("papermill")
 
 NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
-NOTEBOOK = NOTEBOOKS / "10_what_if.ipynb"
+NOTEBOOK = NOTEBOOKS / "11_what_if.ipynb"
 MARKER = "with the right delay"          # the printed IAE lines of section 4
 
 
@@ -39,7 +39,7 @@ def test_parameterised_run_uses_the_injected_parameter(tmp_path, monkeypatch):
     monkeypatch.setenv("PAPERLIB_FIGURES", str(tmp_path / "figures"))
     monkeypatch.setenv("MPLBACKEND", "Agg")
     out = tmp_path / "10_gain_error.ipynb"
-    # Each cell of notebook 10 takes a few seconds; the limits make a kernel that stops
+    # Each cell of notebook 11 takes a few seconds; the limits make a kernel that stops
     # answering fail this test instead of leaving it waiting (papermill waits forever
     # by default).
     papermill.execute_notebook(str(NOTEBOOK), str(out), parameters={"gain_error": 0.5},
@@ -63,5 +63,5 @@ def test_parameterised_run_uses_the_injected_parameter(tmp_path, monkeypatch):
     assert any(a[1] != b[1] for a, b in zip(iae_new, iae_old, strict=True))
 
     written = {p.name for p in (tmp_path / "figures").glob("*.png")}
-    assert "nb10_delay_mismatch.png" in written
-    assert (tmp_path / "figures" / "summary" / "10_what_if.json").exists()
+    assert "nb11_delay_mismatch.png" in written
+    assert (tmp_path / "figures" / "summary" / "11_what_if.json").exists()

@@ -1,4 +1,4 @@
-"""Tune-and-trial comparisons on the robot, the integrator leak, and notebook 10's closed forms."""
+"""Tune-and-trial comparisons on the robot, the integrator leak, and notebook 11's closed forms."""
 
 import numpy as np
 import pandas as pd
@@ -68,7 +68,7 @@ def test_integrator_leak_exact_for_eq5_and_a_known_leak():
 
 
 def test_a_leak_breaks_the_rule_for_the_pi_and_closing_it_restores_it():
-    """The finding of notebook 10, section 8: ELS's a1 + a2 on eq. (5), the PI alone."""
+    """The finding of notebook 11, section 8: ELS's a1 + a2 on eq. (5), the PI alone."""
     broken = trials.tune_schemes(leaky(1 - 8.1e-5), ("none",))
     fixed = trials.tune_schemes(trials.with_theta_sum(leaky(1 - 8.1e-5)), ("none",))
     assert not broken.loc[0, "admissible"] and np.isnan(broken.loc[0, "kp"])

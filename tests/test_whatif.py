@@ -218,7 +218,7 @@ def test_estimator_bias_ls_biased_els_not():
     assert abs(s.loc[(1.0, "ls"), "t"]) > 5
 
 
-# ------------------------------------------------------------ linear sweeps (notebook 10)
+# ------------------------------------------------------------ linear sweeps (notebook 11)
 def _nominal_cases(delays, scheme="none", kp=0.03, ki=0.0, model_delay=8, **extra):
     return pd.DataFrame({"true_delay": list(delays), "predictor_delay": model_delay,
                          "horizon": 0 if scheme == "none" else model_delay - 1, "kp": kp,

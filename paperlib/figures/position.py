@@ -1,4 +1,4 @@
-"""Figures of notebook 11: paths in the field drawn to scale, metrics against the dead time,
+"""Figures of notebook 12: paths in the field drawn to scale, metrics against the dead time,
 several robots swapping places. They draw computed results and compute nothing."""
 
 from __future__ import annotations

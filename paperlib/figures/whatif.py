@@ -1,4 +1,4 @@
-"""Figures of notebook 10 (what if...?): stability maps, delay mismatch, limits, estimator bias.
+"""Figures of notebook 11 (what if...?): stability maps, delay mismatch, limits, estimator bias.
 
 The static sweeps and the interactive panel draw with the same functions:
 :func:`plot_response_and_locus` is what :func:`interactive_panel` redraws on every

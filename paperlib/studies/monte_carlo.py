@@ -12,7 +12,7 @@ sources of records:
   least-squares criterion; each other estimator has its own best on that record)
   and any number of **camera records**
   (:func:`~paperlib.studies.records.camera_view`), each with its own noise seed.
-* :func:`coloured_records` - beyond the paper (notebook 10): eq. (4) itself with
+* :func:`coloured_records` - beyond the paper (notebook 11): eq. (4) itself with
   coloured equation noise at several levels
   (:func:`~paperlib.studies.records.simulate_coloured`); the reference is the
   true model.

@@ -1,6 +1,6 @@
 """Tune by one rule on a model, then run on the VirtualRobot: loops compared by their medians.
 
-The comparisons of notebook 10 beyond the paper: the loops of one or several
+The comparisons of notebook 11 beyond the paper: the loops of one or several
 controller models (eq. 5, or a model identified from the data), each PI tuned
 by the rule of notebook 09 on its own model (:data:`ROBOT_RULE`,
 :func:`tune_schemes`), then run on the robot over many camera seeds with that

@@ -253,8 +253,8 @@ def prediction_noise_gain(model: RobotModel, process_stds: Mapping[str, float | 
 
 def what_if_summary(*, limits: pd.DataFrame, near: pd.DataFrame, mismatch: pd.DataFrame,
                     bias_table: pd.DataFrame, robot: pd.DataFrame, delay: int, n_seeds: int,
-                    notebook: str = "10_what_if") -> "Summary":
-    """The numbers of notebook 10 beside the paper's, as a :class:`paperlib.datasets.Summary`.
+                    notebook: str = "11_what_if") -> "Summary":
+    """The numbers of notebook 11 beside the paper's, as a :class:`paperlib.datasets.Summary`.
 
     Parameters
     ----------

@@ -58,7 +58,7 @@ def test_notebook_page_typesets_equations_and_shows_its_figures(page):
 
 
 def test_what_if_page_shows_the_panel_picture(page):
-    _load(page, HTML / "notebooks" / "10_what_if.html")
+    _load(page, HTML / "notebooks" / "11_what_if.html")
     panel = page.locator("div.cell:has(.cell_input:has-text('interactive_panel')) .cell_output")
     assert panel.count() == 1
     assert panel.locator("img").count() == 1                  # the picture, loaded (see _load)

@@ -13,7 +13,7 @@ import pytest
 
 pytestmark = pytest.mark.timeout(300)
 
-WHAT_IF = "10_what_if.ipynb"
+WHAT_IF = "11_what_if.ipynb"
 PANEL_CELL = ".jp-CodeCell:has(.jp-InputArea:has-text('figures.interactive_panel'))"
 
 
