@@ -78,6 +78,71 @@ def test_median_spread_gives_quantiles_or_range_per_group():
         metrics.median_spread(table, ["x"], "label", spread="std")
 
 
+def test_median_spread_keeps_inf_in_its_quantiles_and_names_the_worst_run():
+    table = pd.DataFrame({"label": ["a"] * 4 + ["b"] * 3,
+                          "x": [1.0, 2.0, np.inf, np.inf, 3.0, -5.0, 4.0]})
+    out = metrics.median_spread(table, ["x"], "label", worst=True)
+    # pandas alone interpolates inf - inf to NaN; a quantile among the unsettled runs is inf
+    assert out.loc["a", ("x", "q75")] == np.inf
+    assert out.loc["a", ("x", "q25")] == pytest.approx(1.75)
+    assert out.loc["a", ("x", "worst")] == np.inf
+    assert out.loc["b", ("x", "worst")] == -5.0            # farthest from zero, sign kept
+    assert "worst" not in metrics.median_spread(table, ["x"], "label").columns.get_level_values(1)
+
+
+def test_settling_profile_and_band_free_metrics_of_a_first_order_step():
+    tau, dt = 0.5, 0.001
+    t = np.arange(0.0, 10.0, dt)
+    y = 1.0 - np.exp(-t / tau)
+    prof = metrics.settling_profile(t, y, 1.0, bands=(0.02, 0.05, 0.1))
+    assert list(prof.columns) == ["settling_2%", "settling_5%", "settling_10%"]
+    for band in (0.02, 0.05, 0.1):                    # e^(-t / tau) = band
+        assert prof.loc[0, f"settling_{band:.0%}"] == pytest.approx(-tau * np.log(band),
+                                                                     abs=dt)
+    assert prof.loc[0, "settling_5%"] == pytest.approx(
+        metrics.step_metrics(t, y, 1.0, band=0.05)["settling_time"], rel=1e-12)
+    free = metrics.band_free_metrics(t, y, 1.0)
+    assert free.loc[0, "itae"] == pytest.approx(tau ** 2, rel=1e-3)   # integral of t e^(-t/tau)
+    assert free.loc[0, "time_to_90"] == pytest.approx(tau * np.log(10), abs=1e-6)
+    stuck = np.where(t < 1.0, t, 0.95)                        # stops 5 % short
+    assert metrics.settling_profile(t, stuck, 1.0, bands=(0.02, 0.1)).iloc[0].tolist() == [
+        np.inf, pytest.approx(0.9, abs=dt)]
+    with pytest.raises(ValueError, match="no step"):
+        metrics.band_free_metrics(t, np.zeros_like(t), 0.0)
+    with pytest.raises(ValueError, match="bands is empty"):
+        metrics.settling_profile(t, y, 1.0, bands=())
+    with pytest.raises(ValueError, match="band"):
+        metrics.settling_profile(t, y, 1.0, bands=(0.0,))
+
+
+def test_loop_margins_python_control_column_is_the_crossing_at_z_minus_1():
+    # two integrators hold the phase at -180 deg as w -> 0: python-control alone finds a
+    # crossing there or not (0 or inf); the compensated loops cross at z = -1
+    gains = pd.DataFrame({"scheme": ["predictor", "smith"], "kp": [0.011, 0.0435],
+                          "ki": [1e-4, 2.2e-3], "horizon": [7, 7]}, index=["p", "s"])
+    from paperlib.orientation import margins
+    from paperlib.orientation.margins import loop_polynomials
+    m = margins.loop_margins(PAPER_MODEL, gains)
+    for label, row in gains.iterrows():
+        p = loop_polynomials(PAPER_MODEL, row["kp"], row["ki"], row["scheme"], horizon=7)
+        at_minus_1 = np.polyval(p["loop_num"][::-1], -1.0) / np.polyval(p["loop_den"][::-1], -1.0)
+        assert at_minus_1 < 0
+        assert m.loc[label, "gain_margin"] == pytest.approx(1 / abs(at_minus_1), rel=1e-9)
+        assert m.loc[label, "gain_margin"] == pytest.approx(m.loc[label, "gain_margin_exact"],
+                                                            rel=1e-6)
+
+
+def test_trial_metrics_add_band_free_metrics_and_the_settling_profile(model_runs):
+    m = studies.trial_metrics(model_runs, bands=(0.05, 0.1))
+    assert (m["settling_5%"] == m["settling_time"]).all()
+    for i, df in enumerate(model_runs.values()):
+        t, y = df["t"].to_numpy(), df["theta_true"].to_numpy()
+        free = metrics.band_free_metrics(t, y, 1.0).iloc[0]
+        assert m.loc[i, "itae"] == pytest.approx(free["itae"], rel=1e-12)
+        assert m.loc[i, "time_to_90"] == pytest.approx(free["time_to_90"], rel=1e-12)
+    assert "settling_5%" not in studies.trial_metrics(model_runs).columns
+
+
 @pytest.fixture(scope="module")
 def model_runs():
     runs = {}

@@ -15,7 +15,14 @@ from .animation import (
     plot_path_filmstrip,
 )
 from .common import save, set_style
-from .compensation import fig10, plot_response_panels, plot_settling_vs_gain, plot_settling_vs_noise
+from .compensation import (
+    FIG10_WORDS,
+    fig10,
+    fig10_margins,
+    plot_response_panels,
+    plot_settling_vs_gain,
+    plot_settling_vs_noise,
+)
 from .dead_time import fig6, fig7, plot_critical_gain_curve, plot_root_locus
 from .identification import (
     fig4,
@@ -50,7 +57,9 @@ from .whatif import (
 __all__ = [
     "animate_heading_step",
     "animate_path",
+    "FIG10_WORDS",
     "fig10",
+    "fig10_margins",
     "fig4",
     "fig5",
     "fig6",

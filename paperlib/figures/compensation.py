@@ -1,4 +1,5 @@
-"""Figures of notebook 09: orientation control with and without dead-time compensation (Fig. 10)."""
+"""Figures of notebooks 09 and 10: orientation control with and without dead-time compensation
+(Fig. 10), and the predictor against the Smith predictor."""
 
 from __future__ import annotations
 
@@ -15,12 +16,13 @@ from ..orientation.metrics import SETTLING_BAND
 from .common import SCHEME_STYLE, scheme_style
 
 if TYPE_CHECKING:
-    from collections.abc import Mapping
+    from collections.abc import Mapping, Sequence
 
     from matplotlib.figure import Figure
     from numpy.typing import ArrayLike
 
-__all__ = ["fig10", "plot_response_panels", "plot_settling_vs_gain", "plot_settling_vs_noise"]
+__all__ = ["FIG10_WORDS", "fig10", "fig10_margins", "plot_response_panels", "plot_settling_vs_gain",
+           "plot_settling_vs_noise"]
 
 
 def _style(scheme: str) -> tuple[str, str, str]:
@@ -80,6 +82,71 @@ def fig10(runs: Mapping[str, pd.DataFrame], column: str = "theta",
         axes[1].set_title(f"first {zoom:g} s", fontsize=9)
     if title:
         fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+#: What the paper says of its Fig. 10 (section 6), the description a drawing is set beside.
+FIG10_WORDS = ("paper, Fig. 10: without compensation \"a long time to intercept the set-point\"; "
+               "with the predictor faster, \"in spite of more oscillations\"")
+
+
+def fig10_margins(runs: Mapping[float, Mapping[str, Sequence[pd.DataFrame]]],
+                  t_max: float = paper.STEP_DURATION_S,
+                  ylim: tuple[float, float] = (-0.2, 1.2)) -> Figure:
+    """Fig. 10 by the paper's procedure at several gain margins, on the paper's axes.
+
+    One panel per gain margin: the camera's measured heading of the first
+    run of each loop, drawn as the paper draws it (triangles without
+    compensation, circles with the predictor), and the band between the 25 %
+    and 75 % quantiles of the robot's actual heading over all the runs.
+    Above the panels, the paper's description of its figure.
+
+    Parameters
+    ----------
+    runs : mapping
+        ``{gain_margin: {scheme: [closed_loop DataFrame, one per camera seed]}}``
+        (columns ``t`` [s], ``setpoint``, ``theta`` and ``theta_true`` [rad]).
+    t_max : float
+        Right end of the time axis [s] (default the paper's 15 s,
+        :data:`paperlib.paper.STEP_DURATION_S`).
+    ylim : tuple of float
+        Heading axis [rad]; the paper's is -0.2 .. 1.2 (a peak above it is
+        marked by its value at the top edge).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One axes per gain margin.
+    """
+    if not runs or not all(runs.values()):
+        raise ValueError("runs is empty; give {gain_margin: {scheme: [closed_loop DataFrames]}}.")
+    fig, axes = plt.subplots(1, len(runs), figsize=(3.4 * len(runs), 3.3), squeeze=False,
+                             sharey=True)
+    for ax, (margin, loops) in zip(axes[0], runs.items(), strict=True):
+        first = next(iter(loops.values()))[0]
+        ax.plot(first["t"], first["setpoint"], "k--", lw=0.8, label="set-point")
+        for j, (scheme, frames) in enumerate(loops.items()):
+            if not len(frames):
+                raise ValueError(f"no run of {scheme!r} at gain margin {margin:g}.")
+            marker, colour, legend = _style(scheme)
+            t = frames[0]["t"].to_numpy(float)
+            true = np.column_stack([df["theta_true"].to_numpy(float) for df in frames])
+            low, high = np.quantile(true, [0.25, 0.75], axis=1)
+            ax.fill_between(t, low, high, color=colour, alpha=0.35, lw=0)
+            ax.plot(t, frames[0]["theta"], marker=marker, color=colour, ms=3.0, lw=0.8,
+                    markevery=20, label=legend)
+            peak = float(np.median(true.max(axis=0)))
+            if peak > ylim[1]:                     # the peak the paper's axis cuts off
+                ax.text(0.97, 0.47 - 0.08 * j, f"median peak {peak:.2f} rad", fontsize=7,
+                        color=colour, ha="right", transform=ax.transAxes)
+        ax.set_xlim(0, t_max)
+        ax.set_ylim(*ylim)
+        ax.set_title(f"gain margin {margin:g} on Figs. 6 and 7", fontsize=9)
+        ax.set_xlabel("t [s]")
+    axes[0][0].set_ylabel(r"$\theta$ [rad]")
+    axes[0][0].legend(loc="lower right", fontsize=7)
+    fig.suptitle(FIG10_WORDS, fontsize=8)
     fig.tight_layout()
     return fig
 

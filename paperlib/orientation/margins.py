@@ -9,6 +9,8 @@ its gain, phase and delay margins, peak sensitivity and noise-to-command gain. L
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pandas as pd
 
@@ -184,6 +186,28 @@ def _spectral_radius_of(poly):
     return np.abs(np.roots(poly)).max() if len(poly) > 1 else 0.0
 
 
+def _python_control_gain_margin(control, L, dt):
+    """python-control's gain margin of ``L``, read at its phase crossings inside the band.
+
+    python-control's own minimum is unreliable for these loops at both ends of the
+    band, so the crossings are taken one by one: at w -> 0 the double pole at z = 1
+    (the PI's integrator and the heading's) holds the phase at -180 deg, and the
+    rounding of that double pole makes a crossing appear there or not (a gain margin
+    of 0 or of inf for one loop, written two ways); at the Nyquist frequency
+    (z = -1) ``L`` is real and a crossing there is missed. So the crossings above
+    1e-3 rad per sample are kept and z = -1 is added when ``L(-1) < 0``.
+    """
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)     # its fallback to the frd method
+        gms, _, _, wpcs, _, _ = control.stability_margins(L, returnall=True)
+    found = [float(g) for g, w in zip(np.atleast_1d(gms), np.atleast_1d(wpcs), strict=True)
+             if w * dt > 1e-3]
+    nyquist = complex(L(-1.0))
+    if nyquist.real < 0 and abs(nyquist.imag) < 1e-12 * max(1.0, abs(nyquist)):
+        found.append(1.0 / abs(nyquist))
+    return min(found, default=np.inf)
+
+
 def loop_margins(model: RobotModel, loops: pd.DataFrame, *, plant: RobotModel | None = None,
                  max_gain: float = 1e3, max_extra_delay: int = 200,
                  n_noise: int = 4000) -> pd.DataFrame:
@@ -217,7 +241,9 @@ def loop_margins(model: RobotModel, loops: pd.DataFrame, *, plant: RobotModel | 
     Returns
     -------
     pandas.DataFrame
-        One row per loop: ``gain_margin`` (python-control, a factor),
+        One row per loop: ``gain_margin`` (a factor, from python-control's phase
+        crossings above 1e-3 rad per sample and the crossing at z = -1, where
+        python-control alone gives 0 or inf for a loop with two integrators),
         ``gain_margin_exact``, ``phase_margin`` [deg], ``crossover``
         [rad/sample], ``delay_margin`` [samples, phase margin / crossover],
         ``delay_margin_exact`` [whole samples], ``peak_sensitivity`` (max
@@ -234,7 +260,8 @@ def loop_margins(model: RobotModel, loops: pd.DataFrame, *, plant: RobotModel | 
                              horizon=None if pd.isna(h) else int(h), plant=plant)
         num, den = p["loop_num"], p["loop_den"]
         L = _z_tf(num, den, model.dt)
-        gm, pm, sm, _, wgc, _ = control.stability_margins(L, method="poly")
+        _, pm, sm, _, wgc, _ = control.stability_margins(L, method="poly")
+        gm = _python_control_gain_margin(control, L, model.dt)
         closed = _poly_sum(den, num)
         if not schur_stable(closed[None, :])[0]:
             raise ValueError(f"loop {label!r} is unstable; margins are defined for stable loops.")

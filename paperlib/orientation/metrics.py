@@ -14,8 +14,9 @@ import numpy as np
 import pandas as pd
 from numpy.typing import ArrayLike
 
-__all__ = ["SETTLING_BAND", "band_entry_time", "command_variance", "disturbance_metrics", "iae",
-           "median_spread", "setpoint_crossings", "steady_offset", "step_metrics",
+__all__ = ["SETTLING_BAND", "SETTLING_BANDS", "band_entry_time", "band_free_metrics",
+           "command_variance", "disturbance_metrics", "iae", "median_spread",
+           "setpoint_crossings", "settling_profile", "steady_offset", "step_metrics",
            "step_metrics_batch"]
 
 #: Default settling band of the metrics (fraction of the step); every function takes ``band``.
@@ -23,6 +24,10 @@ __all__ = ["SETTLING_BAND", "band_entry_time", "command_variance", "disturbance_
 #: the set-point ``r`` and the time it is entered for good is interpolated between samples
 #: (:func:`band_entry_time`).
 SETTLING_BAND = 0.05
+
+#: A range of settling bands (fractions of the step) for :func:`settling_profile`: a
+#: settling time that changes much from one band to the next hinges on its band.
+SETTLING_BANDS = (0.02, 0.03, 0.05, 0.07, 0.10)
 
 
 #: Elements per block of :func:`step_metrics_batch` (samples x cases).
@@ -173,6 +178,84 @@ def _step_metrics_block(t, y, setpoint, end, dt, band):
         "iae": np.where(finite, iae, np.inf),
         "final_error": np.where(finite, final, np.nan),
     })
+
+
+def _step_arrays(t, y, setpoint):
+    """Uniform ``t``, ``y`` (n, N) and the normalised response ``(y - y0) / (r - y0)``."""
+    t, y = _columns(t, y)
+    dt = float(np.median(np.diff(t)))
+    if not dt > 0:
+        raise ValueError("t must increase.")
+    setpoint = np.broadcast_to(np.asarray(setpoint, dtype=float), (y.shape[1],))
+    amplitude = setpoint - y[0]
+    if (amplitude == 0).any():
+        raise ValueError("the set-point equals the initial value: there is no step to measure.")
+    return t, dt, (y - y[0]) / amplitude, np.abs(amplitude)
+
+
+def settling_profile(t: ArrayLike, y: ArrayLike, setpoint: ArrayLike,
+                     bands: Sequence[float] = SETTLING_BANDS) -> pd.DataFrame:
+    """Settling time of each response in each of several bands.
+
+    One band's settling time can hinge on the band: a response that swings
+    just around the band's edge enters a 5 % band late and a 7 % band early.
+    The profile over a range of bands shows whether it does.
+
+    Parameters
+    ----------
+    t : array_like
+        Sample times [s], shape ``(n,)``, uniform.
+    y : array_like
+        Responses, shape ``(n,)`` or ``(n, N)`` [rad].
+    setpoint : float or array_like
+        Final value aimed at [rad], scalar or ``(N,)``.
+    bands : sequence of float
+        Settling bands, fractions of the step (default :data:`SETTLING_BANDS`).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per response, one column per band (named ``"settling_2%"`` ...)
+        [s], interpolated as in :func:`step_metrics_batch`; ``inf`` when the
+        response is outside the band at the last sample.
+    """
+    bands = [_check_band(b) for b in np.atleast_1d(bands)]
+    if not bands:
+        raise ValueError("bands is empty; give at least one band (e.g. SETTLING_BANDS).")
+    t, _, yn, _ = _step_arrays(t, y, setpoint)
+    err = np.abs(yn - 1.0)
+    out = {}
+    for band in bands:
+        outside = err > band
+        entry = band_entry_time(t, err, band, outside)
+        out[f"settling_{band:.0%}"] = np.where(outside[-1], np.inf, entry)
+    return pd.DataFrame(out)
+
+
+def band_free_metrics(t: ArrayLike, y: ArrayLike, setpoint: ArrayLike) -> pd.DataFrame:
+    """Step metrics that need no settling band: ITAE and the time to 90 %.
+
+    Parameters
+    ----------
+    t : array_like
+        Sample times [s], shape ``(n,)``, uniform; the step is at ``t[0]``.
+    y : array_like
+        Responses, shape ``(n,)`` or ``(n, N)`` [rad].
+    setpoint : float or array_like
+        Final value aimed at [rad], scalar or ``(N,)``.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per response: ``itae`` [rad s^2], ``sum (t - t0) |r - y| dt``,
+        which weighs a late error more than an early one, and ``time_to_90``
+        [s], when the response first reaches 90 % of the step (interpolated;
+        NaN if never).
+    """
+    t, dt, yn, amplitude = _step_arrays(t, y, setpoint)
+    err = np.abs(yn - 1.0) * amplitude
+    itae = ((t - t[0])[:, None] * err).sum(axis=0) * dt
+    return pd.DataFrame({"itae": itae, "time_to_90": _crossing_time(t, yn, 0.9) - t[0]})
 
 
 def step_metrics(t: ArrayLike | pd.DataFrame, y: ArrayLike | str | None = None,
@@ -416,7 +499,7 @@ def setpoint_crossings(t: ArrayLike, y: ArrayLike, setpoint: ArrayLike, *,
 
 
 def median_spread(table: pd.DataFrame, columns: Sequence[str], by: str | list[str], *,
-                  spread: str = "iqr") -> pd.DataFrame:
+                  spread: str = "iqr", worst: bool = False) -> pd.DataFrame:
     """Median of each metric over the runs of each group, with its spread.
 
     Parameters
@@ -431,6 +514,10 @@ def median_spread(table: pd.DataFrame, columns: Sequence[str], by: str | list[st
         ``"iqr"``: the 25 % and 75 % quantiles (``q25``, ``q75``); ``"range"``:
         the smallest and largest value (``min``, ``max``). ``inf`` values
         (a run that never settles) are kept.
+    worst : bool
+        Add ``worst``: the run of the group farthest from zero (the largest
+        value of a time, an overshoot or an IAE; the largest offset of either
+        sign), so that a median never hides its worst seed.
 
     Returns
     -------
@@ -448,12 +535,21 @@ def median_spread(table: pd.DataFrame, columns: Sequence[str], by: str | list[st
         raise ValueError(f"spread must be 'iqr' or 'range', got {spread!r}.")
     groups = table.groupby(by, sort=False)[columns]
     if spread == "iqr":
-        low, high = groups.quantile(0.25), groups.quantile(0.75)
+        # pandas interpolates inf - inf to NaN: take the quantiles with inf as the largest
+        # float and give inf back to a quantile that reaches into the runs that never settle
+        big = np.finfo(float).max
+        finite = table.replace({np.inf: big, -np.inf: -big}).groupby(by, sort=False)[columns]
+        low, high = (v.mask(v.abs() > big / 2, np.sign(v) * np.inf)
+                     for v in (finite.quantile(0.25), finite.quantile(0.75)))
         names = ("q25", "q75")
     else:
         low, high = groups.min(), groups.max()
         names = ("min", "max")
-    out = pd.concat({"median": groups.median(), names[0]: low, names[1]: high}, axis=1)
+    stats = {"median": groups.median(), names[0]: low, names[1]: high}
+    if worst:
+        stats["worst"] = groups.agg(lambda v: v.iloc[np.argmax(np.abs(v.to_numpy(float)))])
+        names = (*names, "worst")
+    out = pd.concat(stats, axis=1)
     out = out.swaplevel(axis=1)[[(c, s) for c in columns for s in ("median", *names)]]
     out[("runs", "")] = groups.size()
     return out

@@ -7,7 +7,7 @@
 and the Smith predictor are one loop until something the model does not know acts.
 """
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 import pandas as pd
@@ -17,8 +17,10 @@ from ..model import RobotModel
 from ..orientation.cases import OPTIONAL_COLUMNS, cases_for_gains
 from ..orientation.metrics import (
     SETTLING_BAND,
+    band_free_metrics,
     command_variance,
     setpoint_crossings,
+    settling_profile,
     steady_offset,
     step_metrics_batch,
 )
@@ -29,7 +31,8 @@ __all__ = ["compensator_parting", "fig10_summary", "trial_metrics"]
 
 def trial_metrics(runs: Mapping[tuple[str, int], pd.DataFrame], *, band: float = SETTLING_BAND,
                   steady_start: float | None = None, variance_start: float | None = None,
-                  column: str = "theta_true") -> pd.DataFrame:
+                  column: str = "theta_true",
+                  bands: Sequence[float] | None = None) -> pd.DataFrame:
     """Every step metric of robot runs, with the settling band as an argument.
 
     Parameters
@@ -59,7 +62,9 @@ def trial_metrics(runs: Mapping[tuple[str, int], pd.DataFrame], *, band: float =
         [rad] (mean ``r - y`` from ``steady_start``), ``command_variance``
         [u^2] (from ``variance_start``) and ``crossings`` (swings across the
         set-point beyond the band, :func:`paperlib.orientation.metrics.setpoint_crossings`),
-        with the ``band`` used.
+        the band-free ``itae`` [rad s^2] and ``time_to_90`` [s]
+        (:func:`paperlib.orientation.band_free_metrics`), the settling times in
+        ``bands`` if given, and the ``band`` used.
     """
     if not runs:
         raise ValueError("runs is empty; give the runs of robot_trials.")
@@ -91,6 +96,11 @@ def trial_metrics(runs: Mapping[tuple[str, int], pd.DataFrame], *, band: float =
         table["steady_offset"] = steady_offset(t, y, r, steady)
         table["command_variance"] = command_variance(t, u, start=start_u)
         table["crossings"] = setpoint_crossings(t, y, r, band=band)
+        for name, values in band_free_metrics(t, y, r).items():
+            table[name] = values.to_numpy()
+        if bands is not None:
+            for name, values in settling_profile(t, y, r, bands).items():
+                table[name] = values.to_numpy()
         tables.append(table)
     return pd.concat(tables, ignore_index=True).assign(band=float(band))
 
@@ -146,7 +156,8 @@ def compensator_parting(model: RobotModel, gains: pd.DataFrame,
 
 
 def fig10_summary(paper_medians: pd.DataFrame, fair_medians: pd.DataFrame, *, band: float,
-                  bound_ratio: float, linear_ratio: float) -> pd.DataFrame:
+                  bound_ratio: float, linear_ratio: float,
+                  margin: float | None = None) -> pd.DataFrame:
     """The numbers of the two Fig. 10 comparisons that go into the paper-vs-ours table.
 
     Parameters
@@ -162,6 +173,9 @@ def fig10_summary(paper_medians: pd.DataFrame, fair_medians: pd.DataFrame, *, ba
         (:func:`paperlib.studies.best_settling`).
     linear_ratio : float
         Settling ratio of the fair rule on the linear, noiseless model.
+    margin : float, optional
+        The gain margin of the paper's procedure behind ``paper_medians``,
+        named in its rows.
 
     Returns
     -------
@@ -174,6 +188,7 @@ def fig10_summary(paper_medians: pd.DataFrame, fair_medians: pd.DataFrame, *, ba
             raise ValueError(f"{name} must have rows none, predictor and columns {sorted(need)} "
                              "(the medians of median_spread).")
     pp, fair = paper_medians, fair_medians
+    procedure = "paper's procedure" + ("" if margin is None else f" (gain margin {margin:g})")
 
     def ratio(table, column):
         """Median without compensation over median with the predictor.
@@ -193,14 +208,14 @@ def fig10_summary(paper_medians: pd.DataFrame, fair_medians: pd.DataFrame, *, ba
         return table.loc["none", column] / table.loc["predictor", column]
 
     rows = [
-        ("paper's procedure: rise time without / with predictor (robot, median)",
+        (f"{procedure}: rise time without / with predictor (robot, median)",
          ratio(pp, "rise_time"), "-", "Fig. 10: faster"),
-        ("paper's procedure: IAE without / with predictor (robot, median)",
+        (f"{procedure}: IAE without / with predictor (robot, median)",
          ratio(pp, "iae"), "-", "Fig. 10: faster"),
-        ("paper's procedure: set-point crossings, without / with predictor (robot, median)",
+        (f"{procedure}: set-point crossings, without / with predictor (robot, median)",
          f"{pp.loc['none', 'crossings']:g} / {pp.loc['predictor', 'crossings']:g}", "-",
          "Fig. 10: more oscillations with compensation"),
-        (f"paper's procedure: {band:.0%} settling without compensation (robot, median)",
+        (f"{procedure}: {band:.0%} settling without compensation (robot, median)",
          pp.loc["none", "settling_time"], "s", "Fig. 10: a long time to intercept the set-point"),
         (f"fair comparison: {band:.0%} settling ratio without / with predictor (robot)",
          ratio(fair, "settling_time"), "-", "one tuning criterion for both loops"),

@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike
 from .. import paper
 from ..model import PAPER_MODEL, RobotModel
 from ..orientation.fleet_runner import fleet_closed_loop
-from ..orientation.metrics import command_variance, step_metrics_batch
+from ..orientation.metrics import band_free_metrics, command_variance, step_metrics_batch
 from ..orientation.runners import closed_loop
 from ..orientation.schemes import SCHEMES
 from ..orientation.tuning import SIMC_INTEGRAL_FACTOR, integrating_gain, simc_integral_gain
@@ -130,8 +130,9 @@ def _trials(gains, seeds, params, setpoint, duration, model, disturbance, distur
     rows = []
     for i in range(len(trials)):
         m = step_metrics_batch(t, heading[i][:, None], setpoint, end=end).iloc[0]
+        free = band_free_metrics(t[t < end], heading[i][t < end, None], setpoint).iloc[0]
         rows.append({"label": label[i], "scheme": scheme[i], "seed": seed[i], "kp": kp[i],
-                     "ki": ki[i], "horizon": horizon[i], **m.to_dict(),
+                     "ki": ki[i], "horizon": horizon[i], **m.to_dict(), **free.to_dict(),
                      "command_variance": float(command_variance(
                          t, command[i], start=duration / 3)[0])})
     runs = {(label[i], seed[i]): frames[i] for i in range(len(trials))} if keep_runs else None
@@ -195,8 +196,9 @@ def robot_gain_sweep(kp_grid: ArrayLike, seeds: Sequence[int],
         One row per loop: ``scheme, horizon, factor, kp, ki``; over the seeds
         the median and the worst 5 % settling time (``settling_median``,
         ``settling_max`` [s], ``inf`` when a run has not settled by the end),
-        ``rise_median`` [s], ``overshoot_max`` [%], ``iae_median`` [rad s]
-        and ``settled`` (every seed settled).
+        ``rise_median`` [s], ``overshoot_max`` [%], ``iae_median`` and
+        ``iae_max`` [rad s], the band-free ``itae_median`` [rad s^2] and
+        ``time_to_90_median`` [s], and ``settled`` (every seed settled).
     trials : pandas.DataFrame
         The per-seed metrics of :func:`robot_trials`.
     """
@@ -229,40 +231,47 @@ def robot_gain_sweep(kp_grid: ArrayLike, seeds: Sequence[int],
     table = gains.set_index("label").assign(
         settling_median=by["settling_time"].median(), settling_max=by["settling_time"].max(),
         rise_median=by["rise_time"].median(), overshoot_max=by["overshoot"].max(),
-        iae_median=by["iae"].median())
+        iae_median=by["iae"].median(), iae_max=by["iae"].max(),
+        itae_median=by["itae"].median(), time_to_90_median=by["time_to_90"].median())
     table["settled"] = np.isfinite(table["settling_max"])
     trials = trials.merge(gains[["label", "factor"]], on="label").drop(columns="label")
     return table.reset_index(drop=True), trials
 
 
-def best_settling(table: pd.DataFrame) -> pd.DataFrame:
+def best_settling(table: pd.DataFrame, criterion: str = "settling_median") -> pd.DataFrame:
     """The loop of each scheme that settles fastest (median) on every seed.
 
     Parameters
     ----------
     table : pandas.DataFrame
         The ``table`` of :func:`robot_gain_sweep`.
+    criterion : str
+        The column to minimise among the loops that settle on every seed: the
+        median 5 % settling time by default; ``"settling_max"`` (the worst
+        seed), ``"iae_median"``, ``"itae_median"`` or ``"time_to_90_median"``
+        restate the choice on a worst case or without the band.
 
     Returns
     -------
     pandas.DataFrame
         One row per scheme (in the table's order), indexed by ``scheme``: the
-        row with the least ``settling_median`` among those with ``settled``.
+        row with the least ``criterion`` among those with ``settled``.
 
     Raises
     ------
     ValueError
         If a scheme has no row that settles on every seed.
     """
-    needed = {"scheme", "settling_median", "settled"}
+    needed = {"scheme", criterion, "settled"}
     if not isinstance(table, pd.DataFrame) or not needed <= set(table.columns):
-        raise ValueError(f"table must be the table of robot_gain_sweep (columns {sorted(needed)}).")
+        raise ValueError(f"table must be the table of robot_gain_sweep (columns {sorted(needed)}); "
+                         "criterion must be one of its columns, e.g. 'settling_median'.")
     best = []
     for scheme, part in table.groupby("scheme", sort=False):
         ok = part[part["settled"]]
         if ok.empty:
             raise ValueError(f"no {scheme!r} loop of the sweep settles on every seed; widen "
                              "kp_grid towards smaller gains or lengthen the run.")
-        best.append(ok.loc[ok["settling_median"].idxmin()])
+        best.append(ok.loc[ok[criterion].idxmin()])
     return pd.DataFrame(best).set_index("scheme")
 
