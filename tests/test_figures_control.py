@@ -1,4 +1,4 @@
-"""Figures of notebook 09: Fig. 10 and the disturbance, mismatch and camera-noise panels."""
+"""Figures of notebooks 09 and 10: Fig. 10 (by margin), the disturbance, mismatch and noise panels."""
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -31,6 +31,31 @@ def test_fig10_axes_markers_and_limits(runs):
     fig = figures.fig10(runs, zoom=None)
     assert len(fig.axes) == 1
     plt.close(fig)
+
+
+def test_fig10_margins_draws_one_panel_per_margin_on_the_papers_axis(runs):
+    big = runs["predictor"].assign(theta_true=runs["predictor"]["theta_true"] * 1.5)
+    by_margin = {3.0: {"none": [runs["none"]] * 2, "predictor": [big, big]},
+                 6.0: {"none": [runs["none"]], "predictor": [runs["predictor"]]}}
+    fig = figures.fig10_margins(by_margin)
+    assert len(fig.axes) == 2
+    assert all(ax.get_ylim() == (-0.2, 1.2) for ax in fig.axes)
+    assert "gain margin 3" in fig.axes[0].get_title()
+    assert figures.FIG10_WORDS == fig._suptitle.get_text()
+    first = fig.axes[0]
+    markers = {line.get_label(): line.get_marker() for line in first.get_lines()}
+    assert markers["PI, no compensation"] == "^" and markers["PI + predictor (eq. 5)"] == "o"
+    # the camera's measurement of the first run, and the peak the axis cuts off, printed
+    np.testing.assert_array_equal(first.get_lines()[2].get_ydata(), big["theta"])
+    peak = float(big["theta_true"].max())
+    assert any(f"median peak {peak:.2f}" in t.get_text() for t in first.texts)
+    above = [df["theta_true"].max() > 1.2 for df in (runs["none"], runs["predictor"])]
+    assert len(fig.axes[1].texts) == sum(above)
+    plt.close(fig)
+    with pytest.raises(ValueError, match="empty"):
+        figures.fig10_margins({})
+    with pytest.raises(ValueError, match="no run"):
+        figures.fig10_margins({3.0: {"none": [runs["none"]], "predictor": []}})
 
 
 def test_fig10_rejects_unknown_scheme_and_empty(runs):
