@@ -120,9 +120,10 @@ def test_robot_trials_equal_per_run_closed_loops(monkeypatch, fleet_from):
         assert list(got.columns) == list(ref.columns) and got.attrs == ref.attrs
         m = metrics.step_metrics_batch(ref["t"], ref["theta_true"].to_numpy()[:, None],
                                        ref["setpoint"].iloc[0], end=2.5).iloc[0]
+        # the table measures every run in one batch: its sums over time run along the
+        # columns of one array, equal to the single run's to rounding
         for name in ("rise_time", "settling_time", "overshoot", "iae", "final_error"):
-            assert getattr(row, name) == m[name] or (np.isnan(m[name])
-                                                     and np.isnan(getattr(row, name)))
+            assert getattr(row, name) == pytest.approx(m[name], rel=1e-12, nan_ok=True)
         variance = metrics.command_variance(ref["t"], ref["u"], start=DURATION / 3)[0]
         # u of a predictor trial is equal to 1e-12 only (module docstring)
         assert row.command_variance == pytest.approx(variance, rel=1e-12)

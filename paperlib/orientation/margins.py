@@ -186,26 +186,33 @@ def _spectral_radius_of(poly):
     return np.abs(np.roots(poly)).max() if len(poly) > 1 else 0.0
 
 
-def _python_control_gain_margin(control, L, dt):
-    """python-control's gain margin of ``L``, read at its phase crossings inside the band.
+def _python_control_margins(control, L, dt):
+    """python-control's margins of ``L``: gain margin, phase margin, stability margin, crossover.
 
-    python-control's own minimum is unreliable for these loops at both ends of the
-    band, so the crossings are taken one by one: at w -> 0 the double pole at z = 1
-    (the PI's integrator and the heading's) holds the phase at -180 deg, and the
-    rounding of that double pole makes a crossing appear there or not (a gain margin
-    of 0 or of inf for one loop, written two ways); at the Nyquist frequency
-    (z = -1) ``L`` is real and a crossing there is missed. So the crossings above
-    1e-3 rad per sample are kept and z = -1 is added when ``L(-1) < 0``.
+    One call of ``stability_margins`` with every crossing; the phase margin and
+    the stability margin are its smallest, as python-control reports them. The
+    gain margin is read at the phase crossings one by one, as python-control's
+    own minimum is unreliable for these loops at both ends of the band: at
+    w -> 0 the double pole at z = 1 (the PI's integrator and the heading's)
+    holds the phase at -180 deg, and the rounding of that double pole makes a
+    crossing appear there or not (a gain margin of 0 or of inf for one loop,
+    written two ways); at the Nyquist frequency (z = -1) ``L`` is real and a
+    crossing there is missed. So the crossings above 1e-3 rad per sample are
+    kept and z = -1 is added when ``L(-1) < 0``.
     """
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)     # its fallback to the frd method
-        gms, _, _, wpcs, _, _ = control.stability_margins(L, returnall=True)
+        gms, pms, sms, wpcs, wgcs, _ = control.stability_margins(L, method="poly",
+                                                                returnall=True)
     found = [float(g) for g, w in zip(np.atleast_1d(gms), np.atleast_1d(wpcs), strict=True)
              if w * dt > 1e-3]
     nyquist = complex(L(-1.0))
     if nyquist.real < 0 and abs(nyquist.imag) < 1e-12 * max(1.0, abs(nyquist)):
         found.append(1.0 / abs(nyquist))
-    return min(found, default=np.inf)
+    pms, wgcs = np.atleast_1d(pms), np.atleast_1d(wgcs)
+    pm, wgc = (float(pms.min()), float(wgcs[pms.argmin()])) if pms.size else (np.inf, np.nan)
+    sm = float(np.min(sms)) if np.size(sms) else np.inf
+    return min(found, default=np.inf), pm, sm, wgc
 
 
 def loop_margins(model: RobotModel, loops: pd.DataFrame, *, plant: RobotModel | None = None,
@@ -260,8 +267,7 @@ def loop_margins(model: RobotModel, loops: pd.DataFrame, *, plant: RobotModel | 
                              horizon=None if pd.isna(h) else int(h), plant=plant)
         num, den = p["loop_num"], p["loop_den"]
         L = _z_tf(num, den, model.dt)
-        _, pm, sm, _, wgc, _ = control.stability_margins(L, method="poly")
-        gm = _python_control_gain_margin(control, L, model.dt)
+        gm, pm, sm, wgc = _python_control_margins(control, L, model.dt)
         closed = _poly_sum(den, num)
         if not schur_stable(closed[None, :])[0]:
             raise ValueError(f"loop {label!r} is unstable; margins are defined for stable loops.")

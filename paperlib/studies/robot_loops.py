@@ -127,16 +127,19 @@ def _trials(gains, seeds, params, setpoint, duration, model, disturbance, distur
     end = np.inf
     if disturbance:
         end = duration / 2 if disturbance_time is None else float(disturbance_time)
-    rows = []
-    for i in range(len(trials)):
-        m = step_metrics_batch(t, heading[i][:, None], setpoint, end=end).iloc[0]
-        free = band_free_metrics(t[t < end], heading[i][t < end, None], setpoint).iloc[0]
-        rows.append({"label": label[i], "scheme": scheme[i], "seed": seed[i], "kp": kp[i],
-                     "ki": ki[i], "horizon": horizon[i], **m.to_dict(), **free.to_dict(),
-                     "command_variance": float(command_variance(
-                         t, command[i], start=duration / 3)[0])})
+    # every response at once: one pass of the metrics over an (n, trials) array
+    y = np.column_stack(heading)
+    keep = t < end
+    table = pd.concat([step_metrics_batch(t, y, setpoint, end=end),
+                       band_free_metrics(t[keep], y[keep], setpoint)], axis=1)
+    table.insert(0, "horizon", horizon)
+    for name, values in (("ki", ki), ("kp", kp), ("seed", seed), ("scheme", scheme),
+                         ("label", label)):
+        table.insert(0, name, values)
+    table["command_variance"] = command_variance(t, np.column_stack(command),
+                                                 start=duration / 3)
     runs = {(label[i], seed[i]): frames[i] for i in range(len(trials))} if keep_runs else None
-    return pd.DataFrame(rows), runs
+    return table, runs
 
 
 def _single_run(label, scheme, kp, ki, horizon, seed, *, params, model, setpoint, duration,
