@@ -386,3 +386,42 @@ def test_best_settling_picks_the_fastest_loop_that_always_settles():
         studies.best_settling(table.assign(settled=table.scheme == "none"))
     with pytest.raises(ValueError, match="robot_gain_sweep"):
         studies.best_settling(table.drop(columns="settled"))
+
+
+def test_stability_map_extent_reads_the_map():
+    kp = np.geomspace(0.005, 3.0, 25)
+    table = whatif.stability_map(PAPER_MODEL, kp, [0.0, 0.001], duration=2.0)
+    extent = studies.stability_map_extent(table)
+    assert list(extent.index) == ["none", "predictor"]
+    for scheme, row in extent.iterrows():
+        part = table[table["scheme"] == scheme]
+        ok = part[part["stable"]]
+        assert row["stable_fraction"] == pytest.approx(part["stable"].mean())
+        assert row["kp_edge"] == ok.loc[ok["ki"] == 0.0, "kp"].max()
+        assert row["kp_max"] == ok["kp"].max() and row["ki_max"] == ok["ki"].max()
+    # the edge towards Ki = 0 lies below the root-locus limit, within one grid step
+    limit = stability.loop_critical_gain(PAPER_MODEL)
+    assert limit / (kp[1] / kp[0]) < extent.loc["none", "kp_edge"] < limit
+    with pytest.raises(ValueError, match="lacks the columns"):
+        studies.stability_map_extent(table.drop(columns="stable"))
+    with pytest.raises(ValueError, match="DataFrame of stability_map"):
+        studies.stability_map_extent(table.to_dict())
+
+
+def test_theta_sum_stderr_of_the_shipped_els_fit():
+    from paperlib import datasets, identify, paper
+
+    data = datasets.load("prbs_identification")
+    els = identify.fit_els(data, delay=paper.DELAY, iterations=paper.ELS_ITERATIONS)
+    leak = studies.theta_sum_stderr(els, data)
+    a1, a2 = els.coefficients.loc[["a1", "a2"], "theta"]
+    assert leak["leak"] == pytest.approx(1.0 - a1 - a2)
+    assert leak["se_a1"] == els.stderr.loc["a1", "theta"]
+    # a1 and a2 almost perfectly anti-correlated: the sum far better known than each
+    assert -1.0 < leak["corr"] < -0.999
+    assert leak["se_sum"] < 0.05 * min(leak["se_a1"], leak["se_a2"])
+    assert leak["ratio"] == pytest.approx(0.46, abs=0.01)      # ERRATA: not resolvable
+    with pytest.raises(ValueError, match="fit_els"):
+        studies.theta_sum_stderr(PAPER_MODEL, data)
+    with pytest.raises(ValueError, match="the record the model was fitted on"):
+        studies.theta_sum_stderr(els, data.iloc[:500])

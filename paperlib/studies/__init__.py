@@ -81,6 +81,7 @@ from .tuned_trials import (
     integrator_leak,
     model_ratios,
     seeds_lower,
+    theta_sum_stderr,
     trial_summary,
     tune_and_trial,
     tune_schemes,
@@ -91,6 +92,7 @@ from .whatif import (
     loop_response_and_poles,
     prediction_noise_gain,
     stability_map,
+    stability_map_extent,
     what_if_summary,
 )
 
@@ -145,10 +147,12 @@ __all__ = [
     "simulate_coloured",
     "speed_gain",
     "stability_map",
+    "stability_map_extent",
     "start_pose",
     "step_record",
     "stored_or_run",
     "study_params",
+    "theta_sum_stderr",
     "trial_metrics",
     "trial_summary",
     "tune_and_trial",

@@ -6,7 +6,8 @@ by the rule of notebook 09 on its own model (:data:`ROBOT_RULE`,
 :func:`tune_schemes`), then run on the robot over many camera seeds with that
 model in the predictor (:func:`tune_and_trial`) and summarised as medians with
 their interquartile range (:func:`trial_summary`). :func:`integrator_leak` and
-:func:`with_theta_sum` take apart why a model's loops cannot be tuned by the rule.
+:func:`with_theta_sum` take apart why a model's loops cannot be tuned by the rule, and
+:func:`theta_sum_stderr` whether the estimate resolves the leak at all.
 """
 
 from collections.abc import Mapping, Sequence
@@ -23,7 +24,8 @@ from ..robot import DEFAULT_PARAMS, RobotParams
 from .robot_loops import robot_trials
 
 __all__ = ["ROBOT_RULE", "SUMMARY_METRICS", "format_summary", "integrator_leak", "model_ratios",
-           "seeds_lower", "trial_summary", "tune_and_trial", "tune_schemes", "with_theta_sum"]
+           "seeds_lower", "theta_sum_stderr", "trial_summary", "tune_and_trial", "tune_schemes",
+           "with_theta_sum"]
 
 #: The tuning rule of notebook 09 (its default parameters), as keywords of
 #: :func:`paperlib.orientation.tune_pi_simc`: eq. (5) or another model with integer commands and
@@ -376,6 +378,55 @@ def integrator_leak(model: RobotModel, duration: float = paper.STEP_DURATION_S) 
             "time_constant": tau, "drift_half": float(1.0 - slow ** n_half),
             "drift": float(1.0 - slow ** n), "hold_command": hold, "command_level": level,
             "hold_levels": hold / level, "delay": int(delay)}
+
+
+def theta_sum_stderr(model: RobotModel, data: pd.DataFrame) -> dict:
+    """The leak ``1 - a1 - a2`` of an ELS fit against its own standard error.
+
+    ``se(a1 + a2) = sqrt(se1^2 + se2^2 + 2 r se1 se2)``, with the standard
+    errors ``se1, se2`` of ``model.stderr`` and their correlation ``r`` from
+    ``(Phi^T Phi)^-1`` of the final ELS regressors of the theta line (the
+    columns of eq. 4 and the lagged final residuals). A leak of less than a
+    standard error or two is not resolvable from the data.
+
+    Parameters
+    ----------
+    model : RobotModel
+        A fit of :func:`paperlib.identify.fit_els` on ``data``.
+    data : pandas.DataFrame
+        The record it was fitted on (``t, u1, u2, x, y, theta``).
+
+    Returns
+    -------
+    dict
+        ``leak`` (``1 - a1 - a2``) [-], ``corr`` (``corr(a1, a2)``) [-],
+        ``se_a1``, ``se_a2``, ``se_sum`` (standard errors of ``a1``, ``a2``
+        and ``a1 + a2``) [-] and ``ratio`` (``leak / se_sum``) [-].
+    """
+    from ..identify.regressors import line_regressors
+
+    if not isinstance(model, RobotModel):
+        raise ValueError(f"model must be a RobotModel, got {type(model).__name__}.")
+    if model.method != "els" or model.stderr is None or model.residuals is None:
+        raise ValueError(f"model must be an ELS fit with its standard errors and residuals "
+                         f"(method {model.method!r}); fit it with "
+                         "paperlib.identify.fit_els(data).")
+    phi, _, rows = line_regressors(data, "theta", model.delay)
+    residuals = model.residuals["theta"].to_numpy()
+    if len(residuals) != len(data):
+        raise ValueError(f"data has {len(data)} samples, the fit's residuals "
+                         f"{len(residuals)}; give the record the model was fitted on.")
+    e = residuals[rows]
+    lags = [np.r_[np.zeros(j), e[:-j]] for j in range(1, len(model.noise) + 1)]
+    full = np.column_stack([phi, *lags])
+    cov = np.linalg.inv(full.T @ full)
+    r = float(cov[0, 1] / np.sqrt(cov[0, 0] * cov[1, 1]))
+    s1, s2 = (float(v) for v in model.stderr.loc[["a1", "a2"], "theta"])
+    se_sum = float(np.sqrt(s1**2 + s2**2 + 2 * r * s1 * s2))
+    a1, a2 = model.coefficients.loc[["a1", "a2"], "theta"]
+    leak = float(1.0 - a1 - a2)
+    return {"leak": leak, "corr": r, "se_a1": s1, "se_a2": s2, "se_sum": se_sum,
+            "ratio": leak / se_sum}
 
 
 def with_theta_sum(model: RobotModel, total: float = 1.0) -> RobotModel:

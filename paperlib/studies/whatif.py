@@ -26,7 +26,7 @@ if TYPE_CHECKING:
     from ..datasets.summary import Summary
 
 __all__ = ["delay_mismatch", "loop_response_and_poles", "prediction_noise_gain", "stability_map",
-           "what_if_summary"]
+           "stability_map_extent", "what_if_summary"]
 
 
 def stability_map(model: RobotModel, kp_grid: ArrayLike, ki_grid: ArrayLike,
@@ -79,6 +79,43 @@ def stability_map(model: RobotModel, kp_grid: ArrayLike, ki_grid: ArrayLike,
     result = simulate_cases(model, cases, duration=duration).metrics
     result["spectral_radius"] = spectral_radius(model, cases)
     return result
+
+
+def stability_map_extent(table: pd.DataFrame) -> pd.DataFrame:
+    """How far each scheme's stable region reaches on the grid of :func:`stability_map`.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        :func:`stability_map` (the columns ``scheme``, ``kp``, ``ki`` and ``stable``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Indexed by scheme, in the order of ``table``: ``stable_fraction`` (of
+        the grid's points) [-], ``kp_edge`` (the largest stable Kp on the
+        grid's lowest Ki, the edge towards ``Ki = 0`` that the root-locus
+        limit bounds) [u per rad], ``kp_max`` and ``ki_max`` (the largest
+        stable Kp and Ki anywhere on the map) [u per rad], [u per rad per
+        sample]; NaN where no point of a scheme is stable.
+    """
+    if not isinstance(table, pd.DataFrame):
+        raise ValueError(f"table must be the DataFrame of stability_map, got "
+                         f"{type(table).__name__}.")
+    missing = sorted({"scheme", "kp", "ki", "stable"} - set(table.columns))
+    if missing or table.empty:
+        raise ValueError(f"table lacks the columns {missing} or has no rows; give the result "
+                         "of paperlib.studies.stability_map(model, kp_grid, ki_grid).")
+    rows = {}
+    for scheme, part in table.groupby("scheme", sort=False):
+        stable = part["stable"].astype(bool)
+        ok = part[stable]
+        edge = ok.loc[ok["ki"] == part["ki"].min(), "kp"]
+        rows[scheme] = {"stable_fraction": float(stable.mean()),
+                        "kp_edge": float(edge.max()) if len(edge) else np.nan,
+                        "kp_max": float(ok["kp"].max()) if len(ok) else np.nan,
+                        "ki_max": float(ok["ki"].max()) if len(ok) else np.nan}
+    return pd.DataFrame(rows).T
 
 
 def delay_mismatch(model: RobotModel, controllers: Mapping[str, tuple[str, float, float]],
