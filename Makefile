@@ -25,6 +25,9 @@ LAB_PORT ?= 8888
 LAB_TOKEN ?=
 LAB_ARGS ?=
 export PYDEVD_DISABLE_FILE_VALIDATION := 1
+# No progress bar where outputs are kept or compared (tests, nbval, the notebook runs):
+# a bar's widget state would end up in a stored notebook. `make lab` turns them back on.
+export PAPERLIB_PROGRESS := 0
 
 .PHONY: venv reproduce test test-core test-pythons lint notebooks data benchmarks lab book \
         student clean
@@ -83,7 +86,7 @@ lab: venv
 	@token=$(LAB_TOKEN); [ -n "$$token" ] || token=$$($(BIN)/python -c 'import secrets; print(secrets.token_hex(16))'); \
 	echo "JupyterLab on $(LAB_DIR)/ at  http://127.0.0.1:$(LAB_PORT)/lab?token=$$token" \
 	     " (another port: make lab LAB_PORT=8890; Ctrl-C stops it)"; \
-	exec $(BIN)/jupyter lab --ServerApp.root_dir=$(LAB_DIR) --ServerApp.ip=127.0.0.1 \
+	exec env PAPERLIB_PROGRESS= $(BIN)/jupyter lab --ServerApp.root_dir=$(LAB_DIR) --ServerApp.ip=127.0.0.1 \
 	  --ServerApp.port=$(LAB_PORT) --ServerApp.port_retries=0 --ServerApp.open_browser=False \
 	  --IdentityProvider.token=$$token $(if $(filter 0,$(shell id -u)),--allow-root) $(LAB_ARGS)
 

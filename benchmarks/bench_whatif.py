@@ -1,32 +1,79 @@
-"""Time the batched closed-loop simulator against python-control in a Python loop.
+"""Time a what-if sweep at scale: 10^4, 10^5 and 10^6 closed loops, one worker and all.
 
-10,000 random cases with the model-based predictor, 15 s each (556 samples),
-through :func:`paperlib.orientation.runners.simulate_cases` (best of 3); and a subset of
-plain-PI cases through python-control: the closed loop built with
-``control.feedback`` of the PI and the delayed theta channel, run with
-``control.forced_response``, one case at a time, scaled to 10,000.
+``orientation.simulate_cases`` on ``orientation.random_cases(n)`` (15 s each, metrics
+only, the default memory budget), once in this process alone (``workers=1``) and
+once on every core (``workers=None`` picks them for a sweep this long; here they
+are asked for). For each run: the wall-clock time, the time per case, and the
+peak memory summed over this process and its workers (their resident sets,
+sampled every 20 ms with psutil). Beside them, python-control's time for one
+closed loop of the same length (``control.feedback`` and ``control.forced_response``
+of a plain PI on eq. (5)'s heading channel, one case at a time, the textbook way to
+simulate one loop; the batch is checked against it on 50 such loops), and the
+machine's speed
+(``VirtualRobot.run``, as in ``bench_notebooks.py``).
 
-Run: ``.venv/bin/python benchmarks/bench_whatif.py``
+The acceptance figures of the sweep: at 10^6 cases, peak memory under 1 GB with
+the default arguments, the time per case within 1.3x of the 10^4 batch on one
+worker, and two workers at least 1.6x faster than one on a 2-core machine.
+
+Run: ``.venv/bin/python benchmarks/bench_whatif.py [--sizes 10000 100000 1000000]``
 """
 
+import argparse
+import sys
+import threading
 import time
+from pathlib import Path
 
-import control
 import numpy as np
+import psutil
 
-from paperlib import paper
-from paperlib.model import PAPER_MODEL
-from paperlib.orientation import cases as case_tables
-from paperlib.orientation import runners
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-N_CASES = 10_000
-N_SUBSET = 50
-REPEATS = 3
+from bench_notebooks import reference_us_per_sample  # noqa: E402
+
+import paperlib as pl  # noqa: E402
+from paperlib import batches, orientation, paper  # noqa: E402
+
+
+class PeakMemory:
+    """Largest resident memory of this process plus its children, sampled in a thread."""
+
+    def __init__(self, every=0.02):
+        self.every, self.peak, self._stop = every, 0, threading.Event()
+        self._me = psutil.Process()
+
+    def _total(self):
+        total = self._me.memory_info().rss
+        for child in self._me.children(recursive=True):
+            try:
+                total += child.memory_info().rss
+            except psutil.Error:
+                pass
+        return total
+
+    def __enter__(self):
+        self.peak = self._total()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+        return self
+
+    def _run(self):
+        while not self._stop.wait(self.every):
+            self.peak = max(self.peak, self._total())
+
+    def __exit__(self, *exc):
+        self._stop.set()
+        self._thread.join()
+        self.peak = max(self.peak, self._total())
+        return False
 
 
 def python_control_loop(cases, model, duration):
     """Plain PI loops (no saturation) with control.feedback + forced_response, one by one."""
-    n = int(round(duration / model.dt))
+    import control
+
+    n = orientation.sample_count(duration, model.dt)
     t = np.arange(n) * model.dt
     r = np.full(n, paper.STEP_SETPOINT_RAD)
     outputs = []
@@ -39,45 +86,53 @@ def python_control_loop(cases, model, duration):
     return np.array(outputs)
 
 
-def main():
-    duration = paper.STEP_DURATION_S
-    cases = case_tables.random_cases(N_CASES, seed=0, schemes=("predictor",))
-    n_steps = int(round(duration / PAPER_MODEL.dt))
-    times = []
-    for _ in range(REPEATS):
-        start = time.perf_counter()
-        result = runners.simulate_cases(PAPER_MODEL, cases, duration=duration).metrics
-        times.append(time.perf_counter() - start)
-    batch = min(times)
-
-    subset = case_tables.random_cases(N_SUBSET, seed=1, schemes=("none",), noise_std=0.0,
-                                 gain_error=0.0, pole_error=0.0, kp_range=(0.005, 0.03),
-                                 ki_range=(0.0, 0.0005))
+def python_control_check(n_loops=50, duration=paper.STEP_DURATION_S):
+    """python-control's seconds per loop, and its largest difference from the batch [rad]."""
+    subset = orientation.random_cases(n_loops, seed=1, schemes=("none",), noise_std=0.0,
+                                      gain_error=0.0, pole_error=0.0, kp_range=(5e-6, 3e-5),
+                                      ki_range=(0.0, 5e-7))
     start = time.perf_counter()
-    reference = python_control_loop(subset, PAPER_MODEL, duration)
-    per_case_pc = (time.perf_counter() - start) / N_SUBSET
+    reference = python_control_loop(subset, pl.PAPER_MODEL, duration)
+    per_loop = (time.perf_counter() - start) / n_loops
+    _, traj = orientation.simulate_cases(pl.PAPER_MODEL, subset, duration=duration, record=True)
+    return per_loop, float(np.abs(traj["theta_true"].T - reference).max())
 
-    # sanity: the same plain loops through the batch agree with python-control (unsaturated)
-    _, traj = runners.simulate_cases(PAPER_MODEL, subset.assign(kp=subset.kp * 1e-3,
-                                                                ki=subset.ki * 1e-3),
-                                    duration=duration, record=True)
-    check = python_control_loop(subset.assign(kp=subset.kp * 1e-3, ki=subset.ki * 1e-3),
-                                PAPER_MODEL, duration)
-    agreement = np.abs(traj["theta_true"].T - check).max()
 
-    per_case_batch = batch / N_CASES
-    print(f"cases: {N_CASES} x {duration:g} s ({n_steps} samples), scheme=predictor, "
-          f"with noise and model errors; stable {result['stable'].mean():.0%}")
-    print(f"paperlib.orientation.runners.simulate_cases: {batch:.3f} s total (best of {REPEATS}), "
-          f"{per_case_batch * 1e6:.1f} us per case")
-    print(f"python-control feedback + forced_response loop ({N_SUBSET} plain-PI cases): "
-          f"{per_case_pc * 1e3:.2f} ms per case, {per_case_pc * N_CASES:.1f} s scaled to "
-          f"{N_CASES}")
-    print(f"ratio (python-control / batch, per case): {per_case_pc / per_case_batch:.0f}x")
-    print(f"batch vs python-control on {N_SUBSET} unsaturated plain loops: max |diff| = "
-          f"{agreement:.2e} rad; reference computed: {reference.shape}")
-    print(f"targets: < 1 s for {N_CASES} cases: {'met' if batch < 1 else 'NOT met'}; "
-          f">= 100x per case: {'met' if per_case_pc / per_case_batch >= 100 else 'NOT met'}")
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sizes", type=int, nargs="+", default=[10_000, 100_000, 1_000_000])
+    args = parser.parse_args(argv)
+    cores = batches.available_cores()
+    print(f"machine: VirtualRobot.run {reference_us_per_sample():.0f} us per sample; "
+          f"{cores} cores; default memory budget {batches.MEMORY_BUDGET / 2**20:.0f} MiB")
+    per_loop, agreement = python_control_check()
+    print(f"python-control, one PI loop of 15 s (feedback + forced_response): "
+          f"{per_loop * 1e3:.2f} ms; the batch agrees with it to {agreement:.1e} rad "
+          "(50 unsaturated loops)")
+    print(f"{'cases':>9} {'workers':>7} {'time [s]':>9} {'per case [us]':>13} "
+          f"{'peak memory [MB]':>16} {'vs python-control':>17}")
+    first = {}
+    for n in args.sizes:
+        cases = orientation.random_cases(n)
+        for workers in dict.fromkeys((1, cores)):
+            with PeakMemory() as memory:
+                start = time.perf_counter()
+                orientation.simulate_cases(pl.PAPER_MODEL, cases, workers=workers,
+                                           progress=False)
+                seconds = time.perf_counter() - start
+            per_case = seconds / n
+            first.setdefault(workers, per_case)
+            print(f"{n:>9} {workers:>7} {seconds:>9.2f} {per_case * 1e6:>13.1f} "
+                  f"{memory.peak / 1e6:>16.0f} {per_loop / per_case:>16.0f}x")
+            if workers == 1:
+                one = seconds
+            else:
+                print(f"{'':>9} {'':>7} {cores} workers are {one / seconds:.2f}x faster than one")
+        del cases
+    for workers, per_case in first.items():
+        print(f"first size, {workers} worker(s): {per_case * 1e6:.1f} us per case (the "
+              "reference of the per-case ratio)")
+    print("done")
 
 
 if __name__ == "__main__":

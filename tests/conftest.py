@@ -1,6 +1,8 @@
 """Shared strategies and data makers for the identification and model tests, and the
 one-case reference run of the loop tests."""
 
+import os
+
 import numpy as np
 import pandas as pd
 from hypothesis import strategies as st
@@ -11,6 +13,10 @@ from paperlib.model import RobotModel
 from paperlib.signals import prbs
 
 DT = 0.027
+
+# no progress bars under the tests and in the kernels nbval starts from here (the Makefile
+# sets the same; this covers a bare `pytest`)
+os.environ["PAPERLIB_PROGRESS"] = "0"
 
 
 @st.composite

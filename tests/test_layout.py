@@ -84,7 +84,8 @@ def test_a_plain_install_finds_the_shipped_data(tmp_path):
 
 
 #: The layers of the README's picture: a room imports rooms of its layer or below.
-LAYERS = {"model": 0, "paper": 0, "signals": 0, "lazy": 0, "robot": 0, "datasets": 0,
+LAYERS = {"model": 0, "paper": 0, "signals": 0, "lazy": 0, "batches": 0, "robot": 0,
+          "datasets": 0,
           "prediction": 1, "identify": 2, "orientation": 2, "position": 2, "studies": 3,
           "figures": 4}
 #: Imports made at call time that the layering allows: RobotModel.predict runs the one

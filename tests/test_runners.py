@@ -78,7 +78,7 @@ def test_distinct_event_times_are_each_applied_at_their_own_time():
                                    disturbance_time=2.5, output_step_time=5.0, **gains)
     run = runners.simulate_cases(PAPER_MODEL, cases, duration=8.0, record=True)
     plain = runners.simulate_cases(PAPER_MODEL, cases.assign(disturbance=0.0, output_step=0.0),
-                                 duration=8.0)
+                                   duration=8.0, record=True)
     t = run.t
     for i in range(6):
         ref = case_closed_loop(PAPER_MODEL, cases.iloc[i], duration=8.0)

@@ -26,6 +26,7 @@ import pandas as pd
 from numpy.typing import ArrayLike
 
 from .. import paper
+from ..batches import progress as progress_bar
 from ..model import PAPER_MODEL, RobotModel
 from ..prediction import PROCESS_STD, ThetaObserver, channel_terms, default_horizon
 from ..robot import RobotFleet, RobotParams
@@ -136,7 +137,8 @@ def fleet_closed_loop(kp: ArrayLike, ki: ArrayLike, scheme: str | ArrayLike = "n
                       command_limits: tuple[float, float] | None = (paper.COMMAND_MIN,
                                                                      paper.COMMAND_MAX),
                       measurement_std: float | None = None,
-                      process_std: float = PROCESS_STD) -> FleetLoops:
+                      process_std: float = PROCESS_STD,
+                      progress: bool | None = None) -> FleetLoops:
     """Orientation loops on the VirtualRobot, ``N`` trials at once on a :class:`RobotFleet`.
 
     Every argument given per trial broadcasts to one size ``N``; trial ``i``
@@ -177,6 +179,10 @@ def fleet_closed_loop(kp: ArrayLike, ki: ArrayLike, scheme: str | ArrayLike = "n
     process_std : float
         Unknown push per sample the observer assumes [rad] (default
         :data:`paperlib.prediction.PROCESS_STD`).
+    progress : bool, optional
+        Show a progress bar over the samples; default: when the first samples
+        promise more than a few seconds and ``PAPERLIB_PROGRESS`` is not ``0``
+        (:func:`paperlib.batches.progress`).
 
     Returns
     -------
@@ -240,8 +246,10 @@ def fleet_closed_loop(kp: ArrayLike, ki: ArrayLike, scheme: str | ArrayLike = "n
     fed_rec, u_rec, true_rec = (np.empty((n, n_trials)) for _ in range(3))
     torque_rec = np.where(np.arange(n)[:, None] >= k_dist[None, :], disturbance, 0.0)
     measurement = fleet.reset()
-    with np.errstate(over="ignore", invalid="ignore"):     # an unstable loop may diverge
+    bar = progress_bar(n, f"{n_trials} robot loops", None, unit="sample", show=progress)
+    with bar, np.errstate(over="ignore", invalid="ignore"):  # an unstable loop may diverge
         for k in range(n):
+            bar.update(1)
             pose[k] = measurement
             theta = measurement[:, 2]
             if observer is not None:

@@ -34,6 +34,21 @@ SETTLING_BANDS = (0.02, 0.03, 0.05, 0.07, 0.10)
 _METRICS_BLOCK = 2 ** 18
 
 
+def _column_blocks(n_rows: int, n_cols: int) -> list[slice]:
+    """Slices of at most about ``_METRICS_BLOCK`` elements over the columns of an array.
+
+    No block has one column unless the array has: numpy sums a single column
+    pairwise and a block of columns row by row, and the metrics of a case must
+    not depend on how many cases share its batch (a chunked sweep gives the
+    bits of one batch).
+    """
+    width = max(2, _METRICS_BLOCK // max(1, n_rows))
+    starts = list(range(0, n_cols, width))
+    if len(starts) > 1 and n_cols - starts[-1] == 1:
+        starts.pop()                      # the lone last column joins the block before
+    return [slice(a, b) for a, b in zip(starts, [*starts[1:], n_cols], strict=True)]
+
+
 def _crossing_time(t, y, level):
     """First time ``y`` (n, N) reaches ``level``, linearly interpolated; NaN if never."""
     above = y >= level
@@ -128,11 +143,10 @@ def step_metrics_batch(t: ArrayLike, y: ArrayLike, setpoint: ArrayLike,
     setpoint = np.broadcast_to(np.asarray(setpoint, dtype=float), (n_cases,))
     end = np.broadcast_to(np.asarray(np.inf if end is None else end, dtype=float), (n_cases,))
     # blocks of cases keep the (n, block) temporaries in cache
-    block = max(1, _METRICS_BLOCK // n)
-    if n_cases > block:
-        return pd.concat([_step_metrics_block(t, y[:, i:i + block], setpoint[i:i + block],
-                                              end[i:i + block], dt, band)
-                          for i in range(0, n_cases, block)], ignore_index=True)
+    blocks = _column_blocks(n, n_cases)
+    if len(blocks) > 1:
+        return pd.concat([_step_metrics_block(t, y[:, b], setpoint[b], end[b], dt, band)
+                          for b in blocks], ignore_index=True)
     return _step_metrics_block(t, y, setpoint, end, dt, band)
 
 
@@ -333,18 +347,20 @@ def disturbance_metrics(t: ArrayLike, y: ArrayLike, setpoint: ArrayLike, start: 
     if not (np.isfinite(start).all() and (start <= t[-2]).all()):
         raise ValueError(f"start must be a finite time before {t[-2]:.3f} s (at least two "
                          "samples after it); start the disturbance earlier.")
-    after = t[:, None] >= start[None, :] - 1e-12
-    dev = np.where(after, np.abs(y - setpoint), 0.0)
     band = _check_band(band)
-    with np.errstate(invalid="ignore", over="ignore"):
-        err = dev / np.maximum(np.abs(setpoint - y[0]), 1e-12)       # fraction of the step
-        outside = after & (err > band)
-        recovery = np.where(outside.any(axis=0),
-                            band_entry_time(t, err, band, outside) - start, 0.0)
-    recovery = np.where(outside[-1], np.inf, recovery)
     dt = float(np.median(np.diff(t)))
-    return pd.DataFrame({"peak_deviation": dev.max(axis=0), "recovery_time": recovery,
-                         "iae": dev.sum(axis=0) * dt})
+    peak, recovery, total = (np.empty(n_cases) for _ in range(3))
+    for b in _column_blocks(t.size, n_cases):     # (n, block) temporaries, not (n, N)
+        after = t[:, None] >= start[None, b] - 1e-12
+        dev = np.where(after, np.abs(y[:, b] - setpoint[b]), 0.0)
+        with np.errstate(invalid="ignore", over="ignore"):
+            err = dev / np.maximum(np.abs(setpoint[b] - y[0, b]), 1e-12)  # fraction of step
+            outside = after & (err > band)
+            back = np.where(outside.any(axis=0),
+                            band_entry_time(t, err, band, outside) - start[b], 0.0)
+        recovery[b] = np.where(outside[-1], np.inf, back)
+        peak[b], total[b] = dev.max(axis=0), dev.sum(axis=0) * dt
+    return pd.DataFrame({"peak_deviation": peak, "recovery_time": recovery, "iae": total})
 
 
 def _check_band(band):

@@ -22,6 +22,8 @@ import numpy as np
 import pandas as pd
 
 from .. import paper
+from ..batches import MEMORY_BUDGET, available_memory, check_workers, chunk_sizes, run_chunks
+from ..batches import progress as progress_bar
 from ..model import PAPER_MODEL, RobotModel
 from ..prediction import default_horizon
 from .cases import controller_for_cases, validate_cases
@@ -30,7 +32,22 @@ from .metrics import SETTLING_BAND, disturbance_metrics, step_metrics_batch
 from .plants import ModelPlant, ThetaPlant
 from .stability import characteristic_polynomial, schur_stable
 
-__all__ = ["LoopBatch", "closed_loop", "first_sample_at", "sample_count", "simulate_cases"]
+__all__ = ["BYTES_PER_CASE", "BYTES_PER_CASE_SAMPLE", "LoopBatch", "RECORD_ARRAYS",
+           "SECONDS_PER_CASE_SAMPLE", "closed_loop", "first_sample_at", "sample_count",
+           "simulate_cases"]
+
+#: Working memory of one case of a :func:`simulate_cases` chunk [bytes]: per sample
+#: (the heading kept for the metrics and the metrics' temporaries) and per case (the
+#: controller's input history, the plant's, the noise keys and the metrics' rows).
+BYTES_PER_CASE_SAMPLE = 12
+BYTES_PER_CASE = 2048
+
+#: Arrays of ``(samples, cases)`` floats that ``record=True`` keeps.
+RECORD_ARRAYS = 4
+
+#: Time of one case-sample of :func:`simulate_cases` on one core [s], for the choice
+#: of workers and of a progress bar (about 85 us per 15 s case on the project's machine).
+SECONDS_PER_CASE_SAMPLE = 0.15e-6
 
 
 def sample_count(duration: float, dt: float) -> int:
@@ -311,8 +328,9 @@ class LoopBatch:
         One row per case: the cases and their metrics (see :func:`simulate_cases`).
     t : numpy.ndarray
         Sample times [s], ``(n,)``.
-    theta_true : numpy.ndarray
-        The plant's heading [rad], ``(n, N)``.
+    theta_true : numpy.ndarray or None
+        The plant's heading [rad], ``(n, N)``; recorded with ``record=True``,
+        else None (the metrics alone, computed chunk by chunk).
     theta, theta_fed, u : numpy.ndarray or None
         Measured heading [rad], what the PI was fed [rad] and the control
         signal [u], ``(n, N)``; recorded with ``record=True``, else None.
@@ -334,11 +352,11 @@ class LoopBatch:
         Returns
         -------
         dict of str to numpy.ndarray
-            ``t`` [s] (shape ``(n,)``) and ``theta_true`` [rad], then ``theta``,
+            ``t`` [s] (shape ``(n,)``), then ``theta_true``, ``theta``,
             ``theta_fed`` [rad] and ``u`` [u] when recorded (not copies).
         """
-        out = {"t": self.t, "theta_true": self.theta_true}
-        for name in ("theta", "theta_fed", "u"):
+        out = {"t": self.t}
+        for name in ("theta_true", "theta", "theta_fed", "u"):
             if getattr(self, name) is not None:
                 out[name] = getattr(self, name)
         return out
@@ -352,6 +370,9 @@ class LoopBatch:
             ``n * N`` rows, case by case: ``case`` (int), ``t`` [s] and the arrays of
             :meth:`trajectories`.
         """
+        if self.theta_true is None:
+            raise ValueError("no trajectories were recorded; run simulate_cases with "
+                             "record=True.")
         arrays = self.trajectories()
         n, n_cases = self.theta_true.shape
         table = {"case": np.repeat(np.arange(n_cases), n), "t": np.tile(self.t, n_cases)}
@@ -364,12 +385,17 @@ class LoopBatch:
 def simulate_cases(model: RobotModel, cases: pd.DataFrame, *,
                    duration: float = paper.STEP_DURATION_S,
                    setpoint: float = paper.STEP_SETPOINT_RAD, quantise: bool = False,
-                   record: bool = False, band: float = SETTLING_BAND) -> LoopBatch:
+                   record: bool = False, band: float = SETTLING_BAND,
+                   memory_budget: float = MEMORY_BUDGET, workers: int | None = None,
+                   progress: bool | None = None) -> LoopBatch:
     """Closed-loop set-point steps of many cases at once, with their metrics.
 
     A loop over time, arrays over the cases: the control law is one
     :class:`paperlib.orientation.controller.LoopController` over every case, the plant one
-    :class:`ThetaPlant`.
+    :class:`ThetaPlant`. Without ``record`` the cases run in chunks sized from
+    ``memory_budget`` and only their metrics are kept, so the memory stays flat
+    however many cases there are; the metrics are the same, bit for bit,
+    whatever the chunks and the workers.
 
     Parameters
     ----------
@@ -388,9 +414,23 @@ def simulate_cases(model: RobotModel, cases: pd.DataFrame, *,
         Round the wheel commands to integers within the command limits, as
         the robot's transmitter does; default off (a linear loop).
     record : bool
-        Also keep the measured heading, the fed-back value and ``u`` of every case.
+        Keep the trajectories of every case (the plant's heading, the measured
+        heading, the fed-back value and ``u``), all in one batch; a request that
+        needs more memory than the machine has is refused with the figure.
     band : float
         Settling band of the metrics (fraction of the step).
+    memory_budget : float
+        Working memory of the chunks without ``record`` [bytes], the total over
+        this process and its workers (default
+        :data:`paperlib.batches.MEMORY_BUDGET`, 128 MiB).
+    workers : int, optional
+        Worker processes for the chunks (1: this process only). Default: every
+        core when the sweep is expected to take long enough to pay for starting
+        them (:func:`paperlib.batches.default_workers`), else 1.
+    progress : bool, optional
+        Show a progress bar over the cases; default: when the sweep is expected
+        to take more than a few seconds and ``PAPERLIB_PROGRESS`` is not ``0``
+        (:func:`paperlib.batches.progress_enabled`).
 
     Returns
     -------
@@ -406,11 +446,51 @@ def simulate_cases(model: RobotModel, cases: pd.DataFrame, *,
         whole run; when some case has a disturbance, also ``peak_deviation``,
         ``recovery_time`` and ``iae_disturbance``
         (:func:`paperlib.orientation.metrics.disturbance_metrics`; NaN for undisturbed
-        cases). The trajectories are its other fields.
+        cases). With ``record`` the trajectories are its other fields; without,
+        they are None.
     """
     if not isinstance(model, RobotModel):
         raise ValueError(f"model must be a RobotModel, got {type(model).__name__}.")
     clean = validate_cases(cases, duration)
+    n_cases = len(clean)
+    n = sample_count(duration, model.dt)
+    t = np.arange(n) * model.dt
+    events = (bool((clean["disturbance"] != 0).any()), bool((clean["output_step"] != 0).any()))
+    options = (duration, setpoint, quantise, band, events)
+    if record:
+        need = n_cases * n * 8 * RECORD_ARRAYS
+        available = available_memory()
+        if need > available:
+            raise ValueError(
+                f"record=True keeps {RECORD_ARRAYS} arrays of {n} samples x {n_cases} cases: "
+                f"{need / 1e9:.1f} GB, more than the {available / 1e9:.1f} GB this machine has "
+                "free; run without record (metrics only, in chunks) or record fewer cases.")
+        return _simulate_block(model, clean, *options, record=True)
+    expected = n_cases * n * SECONDS_PER_CASE_SAMPLE
+    workers = check_workers(workers, expected)
+    sizes = chunk_sizes(n_cases, n * BYTES_PER_CASE_SAMPLE + BYTES_PER_CASE,
+                        memory_budget, workers)
+    starts = np.r_[0, np.cumsum(sizes)]
+    chunks = ((model, clean.iloc[a:b].reset_index(drop=True), *options)
+              for a, b in zip(starts[:-1], starts[1:], strict=True))
+    with progress_bar(n_cases, "closed loops", expected / workers, unit="case",
+                      show=progress) as bar:
+        parts = run_chunks(_simulate_metrics, chunks, len(sizes), workers=workers, bar=bar,
+                           steps=sizes)
+    for name in list(parts[0]):          # the cases' table gets the metrics' columns,
+        clean[name] = np.concatenate([part.pop(name) for part in parts])   # freed as joined
+    return LoopBatch(clean, t, None)
+
+
+def _simulate_metrics(model, clean, duration, setpoint, quantise, band, events):
+    """The metric columns of one chunk of cases (a worker's task): ``{name: array}``."""
+    result = _simulate_block(model, clean, duration, setpoint, quantise, band, events,
+                             record=False).metrics
+    return {name: result[name].to_numpy() for name in result.columns[len(clean.columns):]}
+
+
+def _simulate_block(model, clean, duration, setpoint, quantise, band, events, *, record):
+    """:func:`simulate_cases` of validated cases in one batch."""
     n_cases = len(clean)
     dt = model.dt
     n = sample_count(duration, dt)
@@ -424,7 +504,7 @@ def simulate_cases(model: RobotModel, cases: pd.DataFrame, *,
     k_dist = np.ceil(clean["disturbance_time"].to_numpy(float) / dt - 1e-9).astype(int)
     jump = clean["output_step"].to_numpy(float)
     k_jump = np.ceil(clean["output_step_time"].to_numpy(float) / dt - 1e-9).astype(int)
-    any_dist, any_jump = bool(disturbance.any()), bool(jump.any())
+    any_dist, any_jump = events           # of every case of the sweep, not of this chunk
     actual = np.empty((n, n_cases))
     if record:
         measured = np.empty((n, n_cases))
@@ -432,9 +512,11 @@ def simulate_cases(model: RobotModel, cases: pd.DataFrame, *,
         u_rec = np.empty((n, n_cases))
     torque = step = None
     with np.errstate(over="ignore", invalid="ignore"):
+        total = np.zeros(n_cases)           # sum_k |r - theta_k|, in the order numpy sums
         for k in range(n):
             meas = plant.measure()
             actual[k] = plant.theta
+            total += np.abs(setpoint - plant.theta)
             u, fed = controller.update(setpoint, meas)
             if record:
                 measured[k], fed_rec[k], u_rec[k] = meas, fed, u
@@ -455,7 +537,7 @@ def simulate_cases(model: RobotModel, cases: pd.DataFrame, *,
     result["settled"] = np.isfinite(metrics["settling_time"].to_numpy())
     result = pd.concat([result, metrics], axis=1)
     with np.errstate(invalid="ignore", over="ignore"):
-        total = np.abs(setpoint - actual).sum(axis=0) * dt
+        total = total * dt
     result["iae_total"] = np.where(np.isfinite(total), total, np.inf)
     if any_dist or any_jump:
         disturbed = np.isfinite(start)
@@ -466,4 +548,4 @@ def simulate_cases(model: RobotModel, cases: pd.DataFrame, *,
             result[column] = np.where(disturbed, dm[name].to_numpy(), np.nan)
     if record:
         return LoopBatch(result, t, actual, measured, fed_rec, u_rec)
-    return LoopBatch(result, t, actual)
+    return LoopBatch(result, t, None)

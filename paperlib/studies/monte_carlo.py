@@ -29,6 +29,8 @@ import numpy as np
 import pandas as pd
 
 from .. import paper
+from ..batches import SizedIterable
+from ..batches import progress as progress_bar
 from ..datasets.records import PRBS_AMPLITUDE, PRBS_SAMPLES
 from ..datasets.schema import check_seeds
 from ..identify import ESTIMATORS, fit_ls
@@ -190,7 +192,8 @@ def camera_records(seeds: Iterable[int] = range(30), params: RobotParams | None 
     """
     seeds = check_seeds(seeds)
     record = noise_free_record(params, seed=record_seed, n=n)
-    return fit_ls(record), (({"seed": s}, camera_view(record, s, params)) for s in seeds)
+    return fit_ls(record), SizedIterable(
+        lambda: (({"seed": s}, camera_view(record, s, params)) for s in seeds), len(seeds))
 
 
 def coloured_records(model: RobotModel = PAPER_MODEL,
@@ -236,14 +239,15 @@ def coloured_records(model: RobotModel = PAPER_MODEL,
                 yield ({"noise_level": level, "seed": seed},
                        simulate_coloured(model, u1, u2, level, noise_ma, seed))
 
-    return model, records()
+    return model, SizedIterable(records, len(levels) * len(seeds))
 
 
 def estimator_monte_carlo(records: _Records, methods: Iterable[str] = ("ls", "els", "pem"),
                           validation: pd.DataFrame | None = None,
                           horizon: int = paper.PREDICTION_HORIZON,
                           derived: bool = True,
-                          options: Mapping[str, dict] | None = None) -> MonteCarlo:
+                          options: Mapping[str, dict] | None = None,
+                          progress: bool | None = None) -> MonteCarlo:
     """Bias and spread of each estimator over many records of one experiment.
 
     Every method fits every record with the reference's delay; each fit is a
@@ -265,6 +269,10 @@ def estimator_monte_carlo(records: _Records, methods: Iterable[str] = ("ls", "el
         root locus per fit).
     options : mapping of str to dict, optional
         Extra keyword arguments per method, e.g. ``{"els": {"iterations": 20}}``.
+    progress : bool, optional
+        Show a progress bar over the records; default: when the first record
+        promises more than a few seconds and ``PAPERLIB_PROGRESS`` is not ``0``
+        (:func:`paperlib.batches.progress`).
 
     Returns
     -------
@@ -274,6 +282,8 @@ def estimator_monte_carlo(records: _Records, methods: Iterable[str] = ("ls", "el
     methods, options = check_methods(methods), dict(options or {})
     ref = reference.coefficients
     rows, numbers, labels = [], [], []
+    total = len(labelled) if hasattr(labelled, "__len__") else None
+    bar = progress_bar(total, "Monte Carlo records", None, unit="record", show=progress)
     for label, data in labelled:
         labels = list(label)
         for method in methods:
@@ -285,6 +295,8 @@ def estimator_monte_carlo(records: _Records, methods: Iterable[str] = ("ls", "el
             if derived:
                 numbers.append({**label, "method": method,
                                 **derived_numbers(model, validation, horizon)})
+        bar.update(1)
+    bar.close()
     table = pd.DataFrame(rows, columns=[*labels, "method", "line", "coefficient", "value",
                                         "stderr", "reference"])
     table["error"] = table["value"] - table["reference"]
