@@ -1,4 +1,4 @@
-"""Figures of notebooks 09 and 10: Fig. 10 (by margin), the disturbance, mismatch and noise panels."""
+"""Figures of notebooks 09 and 10: Fig. 10 (by margin), the disturbance and mismatch panels."""
 
 import matplotlib.pyplot as plt
 import numpy as np
