@@ -235,26 +235,33 @@ def plot_sweep(summary: pd.DataFrame, metrics: Sequence[str],
     return fig
 
 
-def plot_swap(panels: Mapping[str, np.ndarray], goals: Sequence[Sequence[float]] | np.ndarray,
+def plot_swap(panels: Mapping[str, np.ndarray],
+              goals: Sequence[Sequence[float]] | np.ndarray | Mapping[str, ArrayLike],
               field_px: tuple[float, float], robot_px: tuple[float, float],
               view_px: tuple[float, float, float, float] | None = None, every: int = 40,
-              ncols: int = 3) -> Figure:
+              ncols: int = 3, t: ArrayLike | None = None,
+              stamps: Sequence[float] | None = None) -> Figure:
     """Several robots swapping places: the trajectories of each field, to scale.
 
     Parameters
     ----------
     panels : dict
         Panel title -> array ``(K, r, 3)`` of the actual poses of the ``r`` robots.
-    goals : array_like
-        Shape ``(r, 2)`` [px].
+    goals : array_like or dict
+        Shape ``(r, 2)`` [px], the same for every panel, or panel title -> ``(r, 2)``.
     field_px, robot_px : tuple
         Field size and robot footprint [px].
     view_px : tuple, optional
         ``(x0, x1, y0, y1)`` shown; default the whole field.
     every : int
-        Draw the robots every ``every`` samples.
+        Without ``t``: draw the robots every ``every`` samples.
     ncols : int
         Panels per row.
+    t : array_like, optional
+        Sample times [s], shape ``(K,)``: the footprints are then drawn at the
+        ``stamps`` and each carries its time.
+    stamps : sequence of float, optional
+        Times of the footprints [s] (with ``t``); default every whole second of the run.
 
     Returns
     -------
@@ -264,21 +271,37 @@ def plot_swap(panels: Mapping[str, np.ndarray], goals: Sequence[Sequence[float]]
     ncols = min(ncols, n)
     nrows = int(np.ceil(n / ncols))
     x0, x1, y0, y1 = view_px or (0, field_px[0], 0, field_px[1])
+    if t is not None:
+        t = np.asarray(t, dtype=float)
+        stamps = np.arange(0.0, t[-1] + 1e-9, 1.0) if stamps is None else np.asarray(stamps)
+        if stamps.size and not (t[0] - 1e-9 <= stamps.min() and stamps.max() <= t[-1] + 1e-9):
+            raise ValueError(f"stamps must lie within the run, {t[0]:g} to {t[-1]:g} s; got "
+                             f"{stamps.min():g} to {stamps.max():g} s.")
+        samples = np.abs(t[:, None] - stamps[None]).argmin(axis=0)
     fig, axes = plt.subplots(nrows, ncols, figsize=(3.6 * ncols, 3.6 * nrows * (y1 - y0)
                                                     / (x1 - x0) + 0.5 * nrows), squeeze=False)
     for ax, (title, poses) in zip(axes.flat, panels.items(), strict=False):
         draw_field(ax, field_px, field_px)
         ax.set_xlim(x0, x1)
         ax.set_ylim(y1, y0)
+        marks = np.asarray(goals[title] if hasattr(goals, "keys") else goals)
+        drawn = range(0, len(poses), every) if t is None else samples
         for r in range(poses.shape[1]):
             colour = f"C{r + 4}"
             ax.plot(poses[:, r, 0], poses[:, r, 1], color=colour, linewidth=1.1)
-            ax.plot(*goals[r], "x", color=colour, markersize=7)
-            for k in range(0, len(poses), every):
+            ax.plot(*marks[r], "x", color=colour, markersize=7)
+            for k in drawn:
                 draw_robot(ax, poses[k, r], robot_px, edgecolor=colour, linewidth=0.6,
                            alpha=0.5)
+                if t is not None:
+                    ax.annotate(f"{round(float(t[k]), 1):g}", poses[k, r, :2], fontsize=7,
+                                color=colour, ha="center", va="center", fontweight="bold",
+                                in_layout=False)         # inside the axes: no layout cost
         ax.set_title(title, fontsize=9)
     for ax in axes.flat[n:]:
         ax.axis("off")
-    fig.tight_layout()
+    if t is not None:
+        fig.text(0.99, 0.005, "numbers: time of the footprint [s]", ha="right", va="bottom",
+                 fontsize=7)
+    fig.tight_layout(rect=(0, 0.03 if t is not None else 0, 1, 1))
     return fig

@@ -1,4 +1,4 @@
-"""Path following on the simulated robot: closed loops, their metrics and the delay sweep.
+"""Path following on the simulated robot: closed loops, the feeds, the delay sweep, the swap.
 
 A *case* is one robot driven through the waypoints by a
 :class:`paperlib.position.WaypointFollower` fed by one of three schemes:
@@ -11,6 +11,9 @@ A *case* is one robot driven through the waypoints by a
 (:data:`paperlib.orientation.schemes.PATH_SCHEMES`, names and labels of the one vocabulary of
 :mod:`paperlib.orientation.schemes`.)
 
+The metrics of the runs are :mod:`paperlib.position.metrics`; the swap on many
+geometries is :mod:`paperlib.position.swap`.
+
 All cases of a study run as one :class:`paperlib.robot.fleet.RobotFleet`, stepped in
 lockstep; each case has its camera seed and its dead time (``delay``
 samples: the robot's own 8 plus extra samples on the command link). Cases
@@ -20,7 +23,7 @@ by default every case is alone in its own field.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -35,13 +38,16 @@ from ..prediction import (
     RecursivePredictor,
     camera_noise_std,
     default_horizon,
+    noise_gain,
     predict_record,
 )
 from ..robot import DEFAULT_PARAMS, RobotFleet, RobotParams, footprints_overlap, wrap_angle
 from .law import WaypointFollower
+from .metrics import cross_track, path_metrics, prediction_error
 
-__all__ = ["PathRuns", "cross_track", "delay_sweep", "follow_paths", "overlap_report",
-           "path_cases", "path_metrics", "prediction_error", "swap_cases", "swap_waypoints"]
+__all__ = ["PathRuns", "compare_feeds", "cross_track", "delay_sweep", "follow_paths",
+           "overlap_report", "path_cases", "path_metrics", "prediction_error", "swap_cases",
+           "swap_waypoints"]
 
 
 @dataclass
@@ -175,6 +181,63 @@ def path_cases(schemes: Sequence[str] = PATH_SCHEMES, delays: Sequence[int] = (p
     return cases
 
 
+def compare_feeds(record: pd.DataFrame,
+                  process_std: Mapping[str, Mapping[str, float]] | None = None, *,
+                  model: RobotModel = PAPER_MODEL, params: RobotParams = DEFAULT_PARAMS,
+                  horizon: int | None = None, samples: int = 600
+                  ) -> tuple[pd.DataFrame, dict[str, RecursivePredictor]]:
+    """The predictors of the feeds side by side: the camera noise each passes, and its error.
+
+    Rows: ``"eq. (5) predictor"`` (:class:`~paperlib.prediction.RecursivePredictor`),
+    ``"observer predictor"`` (:class:`~paperlib.prediction.ObserverPredictor` with the
+    camera's noise as measurement and as model error, the setting of the path runs) and
+    ``"observer, <name>"`` for each entry of ``process_std``.
+
+    Parameters
+    ----------
+    record : pandas.DataFrame
+        A robot record of the data schema (``t, u1, u2, x, y, theta``) to predict.
+    process_std : dict, optional
+        ``name -> {output: model error}`` [px or rad per sample]: further observers.
+    model : RobotModel
+        The predictors' model (eq. 5).
+    params : RobotParams
+        The camera whose noise the observers assume
+        (:func:`~paperlib.prediction.camera_noise_std`).
+    horizon : int, optional
+        Steps ahead [samples]; default ``model.delay - 1``.
+    samples : int
+        Length of the noise record of :func:`~paperlib.prediction.noise_gain` [samples].
+
+    Returns
+    -------
+    table : pandas.DataFrame
+        One row per predictor; columns ``("noise gain", c)`` (standard deviation of
+        the prediction of white camera noise, per unit of noise [-]) and
+        ``("RMSE h ahead", c)`` (error of the ``h``-step prediction of ``record``
+        [px, rad]) for ``c`` in ``x, y, theta``.
+    predictors : dict
+        The predictors by row name (their ``gains`` for the observers).
+    """
+    columns = ["t", "u1", "u2", "x", "y", "theta"]
+    if not isinstance(record, pd.DataFrame) or not set(columns) <= set(record):
+        raise ValueError(f"record must be a DataFrame with columns {columns}, e.g. "
+                         "paperlib.datasets.load('validation_trajectory').")
+    r = camera_noise_std(params)
+    feeds = {"eq. (5) predictor": RecursivePredictor(model),
+             "observer predictor": ObserverPredictor(model, measurement_std=r)}
+    for name, q in (process_std or {}).items():
+        feeds[f"observer, {name}"] = ObserverPredictor(model, measurement_std=r, process_std=q)
+    h = default_horizon(model.delay) if horizon is None else int(horizon)
+    rows = {}
+    for name, p in feeds.items():
+        pred = predict_record(p, record[columns], h)
+        rows[name] = {("noise gain", c): v for c, v in noise_gain(p, h, samples).items()}
+        rows[name].update({(f"RMSE {h} ahead", c): float(np.sqrt(np.nanmean(
+            (pred[c] - record[c]) ** 2))) for c in p.outputs})
+    return pd.DataFrame.from_dict(rows, orient="index"), feeds
+
+
 def follow_paths(waypoints: ArrayLike, cases: pd.DataFrame, start: ArrayLike, *,
                  duration: float = 10.0, params: RobotParams = DEFAULT_PARAMS,
                  model: RobotModel = PAPER_MODEL, process_std: dict[str, float] | None = None,
@@ -278,167 +341,6 @@ def _check_cases(cases, model):
     if "field" not in cases:
         cases["field"] = np.arange(len(cases))
     return cases
-
-
-# ------------------------------------------------------------------------------ metrics
-def _polyline(start, path):
-    """Vertices of a case's path: its start position, then its waypoints."""
-    return np.vstack([start[:2], path])
-
-
-def cross_track(points: ArrayLike, vertices: ArrayLike) -> np.ndarray:
-    """Distance from each point to a polyline (the nearest of its segments).
-
-    Parameters
-    ----------
-    points : array_like
-        Shape ``(K, 2)`` [px].
-    vertices : array_like
-        Shape ``(w, 2)``, w >= 2 [px].
-
-    Returns
-    -------
-    numpy.ndarray
-        Shape ``(K,)`` [px].
-    """
-    p = np.asarray(points, dtype=float)[:, None, :]
-    a = np.asarray(vertices, dtype=float)[:-1][None]
-    b = np.asarray(vertices, dtype=float)[1:][None]
-    ab = b - a
-    length2 = np.maximum((ab ** 2).sum(-1), 1e-12)
-    s = np.clip(((p - a) * ab).sum(-1) / length2, 0.0, 1.0)
-    nearest = a + s[..., None] * ab
-    return np.sqrt(((p - nearest) ** 2).sum(-1)).min(axis=1)
-
-
-def path_metrics(runs: PathRuns, reach_radius: float | None = None) -> pd.DataFrame:
-    """Cross-track error, time to each waypoint, overshoot and effort of every case.
-
-    All measured on the robot's *actual* pose, in isotropic pixels (y scaled
-    to x pixels). The evaluation window of a case ends when it first comes
-    within ``reach_radius`` of its last waypoint (or at the end of the run).
-
-    * ``cross_track_rms``: RMS distance to the path (start, then the waypoints) [px];
-    * ``t_wp{i}``: first time within ``reach_radius`` of waypoint ``i``, after
-      the previous one reached [s] (NaN: never); ``t_end`` is that of the last
-      one; ``reached_end``: the last waypoint was reached; ``missed``:
-      intermediate waypoints never within ``reach_radius``; ``reached_all``: none missed;
-    * ``overshoot_max``: the largest swing outwards past a waypoint reached [px]: at an
-      intermediate waypoint the distance beyond the waypoint along the outer
-      bisector of the corner, at the last one the distance beyond it along the
-      final segment, each taken from the previous waypoint on;
-    * ``effort_rms``: RMS wheel command [command units]; ``command_changes``:
-      mean ``|u_k - u_{k-1}|`` per wheel and sample;
-    * ``length_ratio``: distance driven over the path's length; ``extra_turns``:
-      heading turned beyond the path's corners, in full turns (weaving and
-      orbiting add to both).
-
-    Parameters
-    ----------
-    runs : PathRuns
-    reach_radius : float, optional
-        [px]; default the controller's acceptance radius.
-
-    Returns
-    -------
-    pandas.DataFrame
-        One row per case: the columns of ``runs.cases`` and the metrics.
-    """
-    radius = runs.radius if reach_radius is None else float(reach_radius)
-    iso = np.array([1.0, runs.aspect])
-    rows = []
-    dt = runs.t[1] - runs.t[0]
-    for i in range(runs.true.shape[1]):
-        xy = runs.true[:, i, :2] * iso
-        theta = runs.true[:, i, 2]
-        vertices = _polyline(runs.start[i], runs.paths[i]) * iso
-        w = len(vertices) - 1
-        times = np.full(w, np.nan)
-        k0 = 0
-        for j in range(w):
-            dist = np.hypot(*(xy[k0:] - vertices[j + 1]).T)
-            hit = np.flatnonzero(dist < radius)
-            if hit.size:                 # a missed waypoint leaves the search where it was
-                k0 = k0 + int(hit[0])
-                times[j] = runs.t[k0]
-        end = int(round(times[-1] / dt)) + 1 if np.isfinite(times[-1]) else len(runs.t)
-        window = slice(0, end)
-        cte = cross_track(xy[window], vertices)
-        over = []
-        for j in range(1, w + 1):
-            inward = vertices[j] - vertices[j - 1]
-            inward = inward / max(np.hypot(*inward), 1e-12)
-            if j < w:
-                outward = vertices[j + 1] - vertices[j]
-                outward = outward / max(np.hypot(*outward), 1e-12)
-                normal = inward - outward
-                norm = np.hypot(*normal)
-                normal = inward if norm < 1e-9 else normal / norm
-            else:
-                normal = inward
-            if not np.isfinite(times[j - 1]):
-                over.append(np.nan)               # never reached: no overshoot to measure
-                continue
-            # from the arrival at the previous waypoint to the arrival at the next one
-            known = [times[i] for i in range(j - 1) if np.isfinite(times[i])]
-            begin = int(round(known[-1] / dt)) if known else 0
-            stop = len(runs.t) if j == w or not np.isfinite(times[j]) \
-                else int(round(times[j] / dt)) + 1
-            over.append(max(0.0, float(((xy[begin:stop] - vertices[j]) @ normal).max())))
-        u = runs.commands[window, i]
-        corners = _corner_turns(runs.start[i], vertices)
-        driven = np.hypot(*np.diff(xy[window], axis=0).T).sum()
-        row = dict(runs.cases.iloc[i])
-        row.update(cross_track_rms=float(np.sqrt(np.mean(cte ** 2))),
-                   cross_track_max=float(cte.max()),
-                   **{f"t_wp{j + 1}": times[j] for j in range(w)}, t_end=times[-1],
-                   reached_end=bool(np.isfinite(times[-1])),
-                   missed=int(np.isnan(times[:-1]).sum()),
-                   reached_all=bool(np.isfinite(times).all()),
-                   overshoot_max=float(np.nanmax(over)) if np.isfinite(over).any() else np.nan,
-                   overshoot_last=float(over[-1]),
-                   effort_rms=float(np.sqrt(np.mean(u ** 2))),
-                   command_changes=float(np.abs(np.diff(u, axis=0)).mean()) if len(u) > 1
-                   else 0.0,
-                   length_ratio=float(driven / np.hypot(*np.diff(vertices, axis=0).T).sum()),
-                   extra_turns=float((np.abs(np.diff(theta[window])).sum() - corners)
-                                     / (2 * np.pi)))
-        rows.append(row)
-    return pd.DataFrame(rows)
-
-
-def prediction_error(runs: PathRuns) -> pd.Series:
-    """How far the pose the controller acted on was from what the camera later showed.
-
-    For a case with dead time ``d`` the fed pose at sample ``k`` stands for
-    the measurement ``h = d - 1`` samples later (the predictor's horizon); for
-    the ``"none"`` scheme it is the measurement itself, ``h`` samples old by then.
-
-    Parameters
-    ----------
-    runs : PathRuns
-        From :func:`follow_paths`; ``h = max(delay - 1, 1)`` [samples] per case.
-
-    Returns
-    -------
-    pandas.Series
-        RMS distance [isotropic px] per case, index of ``runs.cases``.
-    """
-    iso = np.array([1.0, runs.aspect])
-    out = []
-    for i, d in enumerate(runs.cases["delay"].to_numpy()):
-        h = max(default_horizon(int(d)), 1)          # >= 1: the fed pose is compared h later
-        err = (runs.fed[:-h, i, :2] - runs.measured[h:, i, :2]) * iso
-        out.append(float(np.sqrt(np.mean((err ** 2).sum(axis=1)))))
-    return pd.Series(out, index=runs.cases.index, name="prediction_error")
-
-
-def _corner_turns(start, vertices):
-    """Total heading change the path asks for [rad]: the initial turn and each corner."""
-    seg = np.diff(vertices, axis=0)
-    angles = np.arctan2(seg[:, 1], seg[:, 0])
-    turns = np.abs(wrap_angle(np.diff(np.r_[start[2], angles])))
-    return float(turns.sum())
 
 
 def delay_sweep(waypoints: ArrayLike, start: ArrayLike, *, schemes: Sequence[str] = PATH_SCHEMES,
@@ -565,30 +467,35 @@ def overlap_report(runs: PathRuns, params: RobotParams = DEFAULT_PARAMS) -> pd.D
     Returns
     -------
     pandas.DataFrame
-        One row per field: ``field, scheme, delay, seed``, ``min_distance_cm`` (centres,
-        actual poses), ``overlap_samples`` (samples where two squares share
+        One row per field: ``field, scheme, delay, seed``, any further column of
+        ``runs.cases`` (its value for the field's first robot), ``min_distance_cm``
+        (centres, actual poses), ``overlap_samples`` (samples where two squares share
         area), ``all_arrived`` (every robot within the acceptance radius of its
         goal at the end) and ``t_all_arrived`` [s].
     """
     rows = []
     iso = np.array([1.0, runs.aspect])
-    for field, group in runs.cases.groupby("field", sort=True):
-        index = group.index.to_numpy()
-        poses = runs.true[:, index]
-        closest = np.inf
-        overlaps = np.zeros(len(runs.t), dtype=bool)
-        for a in range(len(index)):
-            for b in range(a + 1, len(index)):
-                dx = (poses[:, a, 0] - poses[:, b, 0]) / params.px_per_m_x
-                dy = (poses[:, a, 1] - poses[:, b, 1]) / params.px_per_m_y
-                closest = min(closest, float(np.hypot(dx, dy).min()))
-                overlaps |= footprints_overlap(poses[:, a], poses[:, b], params)
-        goal = runs.paths[index, -1] * iso
-        dist = np.hypot(*(poses[:, :, :2] * iso - goal[None]).transpose(2, 0, 1))
-        inside = (dist < runs.radius).all(axis=1)
+    extra = [c for c in runs.cases if c not in ("field", "scheme", "delay", "seed", "robot")]
+    groups = list(runs.cases.groupby("field", sort=True))
+    # every pair of robots of a field, all fields in one call of footprints_overlap
+    pairs = [(a, b, f) for f, (_, g) in enumerate(groups)
+             for i, a in enumerate(g.index) for b in g.index[i + 1:]]
+    a, b, of = (np.array([p[j] for p in pairs], dtype=int) for j in range(3))
+    gap = np.hypot((runs.true[:, a, 0] - runs.true[:, b, 0]) / params.px_per_m_x,
+                   (runs.true[:, a, 1] - runs.true[:, b, 1]) / params.px_per_m_y)
+    touch = footprints_overlap(runs.true[:, a], runs.true[:, b], params)
+    goal = runs.paths[:, -1] * iso
+    inside_all = np.hypot(*(runs.true[:, :, :2] * iso - goal[None]).transpose(2, 0, 1)) \
+        < runs.radius
+    for f, (field, group) in enumerate(groups):
+        mine = of == f
+        closest = float(gap[:, mine].min()) if mine.any() else np.inf
+        overlaps = touch[:, mine].any(axis=1)
+        inside = inside_all[:, group.index.to_numpy()].all(axis=1)
         first = np.flatnonzero(inside)
         rows.append(dict(field=int(field), scheme=group["scheme"].iloc[0],
                          delay=int(group["delay"].iloc[0]), seed=int(group["seed"].iloc[0]),
+                         **{c: group[c].iloc[0] for c in extra},
                          min_distance_cm=100 * closest, overlap_samples=int(overlaps.sum()),
                          all_arrived=bool(inside[-1]),
                          t_all_arrived=float(runs.t[first[0]]) if first.size else np.nan))
