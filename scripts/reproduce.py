@@ -23,6 +23,9 @@ from jupyter_client.kernelspec import KernelSpecManager
 from nbclient import NotebookClient
 from nbconvert.preprocessors import CoalesceStreamsPreprocessor
 
+# no progress bar in a stored or compared notebook, whatever the caller's environment
+os.environ["PAPERLIB_PROGRESS"] = "0"
+
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = ROOT / "notebooks"
 

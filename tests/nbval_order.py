@@ -5,7 +5,15 @@ The later notebooks are the longer ones; with two notebooks at a time
 on one long notebook while the other worker is idle. (A plugin, not a
 ``conftest.py`` at the top: that one would be a second module named
 ``conftest`` beside ``tests/conftest.py``, which the unit tests import.)
+
+It also turns the package's progress bars off in the kernels nbval starts (they inherit
+this process's environment), as the Makefile does: a bar is output the stored notebooks
+do not hold.
 """
+
+import os
+
+os.environ["PAPERLIB_PROGRESS"] = "0"
 
 
 def pytest_collection_modifyitems(items):
