@@ -45,7 +45,7 @@ PROGRESS_AFTER_S = 5.0
 
 #: One worker process pays for itself above this much expected work [s]: starting
 #: one (a fresh interpreter importing numpy, pandas and the package) takes about 1-2 s.
-PARALLEL_AFTER_S = 8.0
+PARALLEL_AFTER_S = 15.0
 
 
 class SizedIterable:

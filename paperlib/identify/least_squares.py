@@ -2,9 +2,8 @@
 
 import numpy as np
 import pandas as pd
-from scipy import linalg
 
-from .. import paper
+from .. import lazy, paper
 from ..model import COEFFICIENT_NAMES, OUTPUTS, RobotModel
 from .common import EXCITE, NA, check_count, column_names, prepare_fit
 from .regressors import from_velocity, line_regressors, velocity_map, velocity_regressors
@@ -122,8 +121,8 @@ class _LineSolver:
         if cond > COND_LIMIT:
             weights = np.abs(vec[:, 0])
             raise _RankError(idx[weights > 0.1 * weights.max()], cond)
-        factor = linalg.cho_factor(gs)
-        gamma = s * linalg.cho_solve(factor, s * h)
+        factor = lazy.scipy_linalg().cho_factor(gs)
+        gamma = s * lazy.scipy_linalg().cho_solve(factor, s * h)
         w = np.zeros(p + 1 + self.q)
         w[p] = 1.0
         w[idx] = -gamma
@@ -132,7 +131,7 @@ class _LineSolver:
         if refine:
             # corrected semi-normal equations: d gamma = G^-1 A^T r on the original residual
             np.matmul(self.a.T, residual, out=self._column)
-            gamma = gamma + s * linalg.cho_solve(factor, s * self._column[idx])
+            gamma = gamma + s * lazy.scipy_linalg().cho_solve(factor, s * self._column[idx])
             w[idx] = -gamma
             np.matmul(self.a, w, out=residual)
         return gamma, residual, (factor, s), cond
@@ -178,7 +177,7 @@ class _LineSolver:
         k = self.p + q_active
         dof = self.n - k
         sigma2 = float(residual @ residual) / dof
-        cov = sigma2 * linalg.cho_solve(factor, np.eye(k)) * s[:, None] * s[None, :]
+        cov = sigma2 * lazy.scipy_linalg().cho_solve(factor, np.eye(k)) * s[:, None] * s[None, :]
         t = np.eye(k)
         t[:self.p, :self.p] = self.m_inv
         cov = t @ cov @ t.T

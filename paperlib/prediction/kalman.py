@@ -26,9 +26,9 @@ from collections.abc import Mapping
 
 import numpy as np
 import pandas as pd
-import scipy.linalg
 from numpy.typing import ArrayLike
 
+from .. import lazy
 from ..datasets.schema import validate_data
 from ..model import OUTPUTS, PAPER_MODEL, RobotModel
 from ..robot import DEFAULT_PARAMS, RobotParams
@@ -134,7 +134,7 @@ def steady_state_gain(a1: float, a2: float, process_std: float,
     C = np.array([[1.0, 0.0]])
     Q = np.array([[process_std ** 2, 0.0], [0.0, 0.0]])
     R = np.array([[measurement_std ** 2]])
-    P = scipy.linalg.solve_discrete_are(A.T, C.T, Q, R)
+    P = lazy.scipy_linalg().solve_discrete_are(A.T, C.T, Q, R)
     return (P @ C.T / (C @ P @ C.T + R)).ravel()
 
 
