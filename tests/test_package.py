@@ -33,8 +33,11 @@ def test_summary_gathers_every_notebook_into_markdown(figures_tmp):
 def test_save_writes_png_and_returns_a_relative_name(figures_tmp):
     data = pl.PAPER_MODEL.simulate(np.ones(50), -np.ones(50))
     name = save(plot_record_panels(data, t_max=1.0), "panel")
-    assert name == "panel.png"
+    assert name == "panel.png" and isinstance(name, str)
     assert (figures_tmp / "panel.png").read_bytes()[:4] == b"\x89PNG"
+    # a cell ending in save(...) echoes no stray 'panel.png' under the figure
+    from IPython.core.formatters import IPythonDisplayFormatter
+    assert IPythonDisplayFormatter()(name) is True
 
 
 def test_field_view_keeps_image_orientation():

@@ -14,7 +14,8 @@ if TYPE_CHECKING:
 
     from matplotlib.figure import Figure
 
-__all__ = ["AXIS_LABELS", "SAVE_DPI", "SCHEME_STYLE", "save", "scheme_style", "set_style"]
+__all__ = ["AXIS_LABELS", "FigureFile", "SAVE_DPI", "SCHEME_STYLE", "save", "scheme_style",
+           "set_style"]
 
 #: Axis label of each output of the data schema, with its unit.
 AXIS_LABELS = {"x": "x [px]", "y": "y [px]", "theta": r"$\theta$ [rad]"}
@@ -78,6 +79,17 @@ def set_style(dpi: float = 100) -> None:
     })
 
 
+class FigureFile(str):
+    """The file name :func:`save` returns: a ``str`` that a notebook does not echo.
+
+    A cell ending in ``figures.save(fig, "name")`` shows the figure, not a stray
+    ``'name.png'`` under it; the value is still the plain file name.
+    """
+
+    def _ipython_display_(self) -> None:
+        """Display nothing: the figure itself is already on the page."""
+
+
 def save(fig: Figure, name: str) -> str:
     """Write ``fig`` to ``figures/<name>.png`` and return the path as a string
     relative to the figures folder (so notebook outputs hold no machine path).
@@ -96,12 +108,12 @@ def save(fig: Figure, name: str) -> str:
     Returns
     -------
     str
-        ``"<name>.png"``.
+        ``"<name>.png"`` (a :class:`FigureFile`, which a notebook does not echo).
     """
     path = figures_dir() / f"{name}.png"
     fig.savefig(path, dpi=SAVE_DPI)
     _show_in_notebook(fig, path)
-    return path.name
+    return FigureFile(path.name)
 
 
 def _show_in_notebook(fig: Figure, path: Path) -> None:
