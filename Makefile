@@ -81,8 +81,16 @@ lint: venv
 notebooks: venv
 	$(BIN)/python scripts/reproduce.py --in-place --jobs $(NB_JOBS)
 
+# JupyterLab's defaults for this venv: no "get notified about Jupyter news?" pop-up and no
+# update check (overrides.json of the venv's lab settings; a user's own settings still win)
+LAB_OVERRIDES := $(VENV)/share/jupyter/lab/settings/overrides.json
+$(LAB_OVERRIDES): Makefile | $(STAMP)
+	mkdir -p $(dir $@)
+	printf '%s\n' '{"@jupyterlab/apputils-extension:notification":' \
+	  '  {"fetchNews": "false", "checkForUpdates": false}}' > $@
+
 ## JupyterLab on the notebooks, for working interactively (Ctrl-C stops it)
-lab: venv
+lab: venv $(LAB_OVERRIDES)
 	@token=$(LAB_TOKEN); [ -n "$$token" ] || token=$$($(BIN)/python -c 'import secrets; print(secrets.token_hex(16))'); \
 	echo "JupyterLab on $(LAB_DIR)/ at  http://127.0.0.1:$(LAB_PORT)/lab?token=$$token" \
 	     " (another port: make lab LAB_PORT=8890; Ctrl-C stops it)"; \
@@ -100,10 +108,20 @@ $(BOOK_STAMP): book/requirements.txt
 	touch $(BOOK_STAMP)
 
 ## The static HTML book of the notebooks with their stored outputs: build/book/html/index.html
+# The animations the notebooks link live in figures/ (not committed): a notebook whose GIF is
+# missing is run first, into figures/ only (reproduce.py without --in-place); if it cannot
+# run, its page says the animation needs make reproduce.
 book: $(BOOK_STAMP)
+	@missing=$$($(BOOK_VENV)/bin/python scripts/book.py --missing-figures) || exit 1; \
+	for n in $$missing; do \
+	  echo "book: the animation of notebook $$n is missing from figures/: running it"; \
+	  { $(MAKE) --no-print-directory venv && $(BIN)/python scripts/reproduce.py --only $$n; } \
+	    || echo "book: notebook $$n did not run; its page says the animation needs make reproduce"; \
+	done
 	$(BOOK_VENV)/bin/python scripts/book.py
 
-## Copies of the notebooks without the answers, for handing out: student/
+## Copies of the notebooks for handing out, in student/: no answers, an empty code cell after
+## each exercise, the stored outputs that give an answer away cleared (make lab LAB_DIR=student)
 student:
 	$(PYTHON_EXE) scripts/student.py
 

@@ -28,3 +28,6 @@ html_theme_options = {"home_page_in_toc": True, "show_toc_level": 2,
 html_context = {"default_mode": "auto"}   # the theme's script expects one (else a console error)
 html_copy_source = False
 html_show_sourcelink = False
+# The column's width, code size, wrapped outputs and tables (book/_static/book.css).
+html_static_path = ["_static"]
+html_css_files = ["book.css"]

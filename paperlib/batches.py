@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import sys
 import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -279,7 +280,114 @@ def _open_bar(total, desc, unit, expected_seconds, show):
         from tqdm.auto import tqdm
     except ImportError:                  # tqdm is a dependency; without it, no bar
         return _NoBar()
-    return tqdm(total=total, desc=desc, unit=unit, leave=False)
+    shell = _kernel_shell()
+    if shell is None:               # a terminal: tqdm's text bar
+        return tqdm(total=total, desc=desc, unit=unit, leave=False)
+    if _cell_has_output(shell):     # a bar could not be taken out again without the rest
+        return _NoBar()
+    return _CellBar(shell, tqdm(total=total, desc=desc, unit=unit, leave=False))
+
+
+# A notebook bar is a widget in the cell's output; closed, it would stay there (an output
+# with a random widget id that JupyterLab saves, so a run dirties the notebook). A bar is
+# therefore shown only as the first output of its cell and, when it closes, the cell's
+# outputs are cleared if the bar is still all of them, which leaves the cell as a run
+# without a bar leaves it. The outputs of each cell are counted from the import on, in a
+# Jupyter kernel: displays by a hook on the kernel's display publisher, printed text by
+# wrapping the writes of sys.stdout and sys.stderr at the start of each cell (as
+# IPython's own record of a cell's outputs does, which it undoes when the cell ends).
+_outputs = {"displays": 0, "text": 0}
+
+
+def _kernel_shell():
+    """The running Jupyter kernel's shell, or None (a terminal, a script, no IPython)."""
+    ipython = sys.modules.get("IPython")
+    shell = ipython.get_ipython() if ipython is not None else None
+    if shell is None or type(shell).__name__ != "ZMQInteractiveShell":
+        return None
+    return shell if _install_counters(shell) else None
+
+
+def _counted(write):
+    def counted_write(text, *args, **kwargs):
+        if text:
+            _outputs["text"] += 1
+        return write(text, *args, **kwargs)
+    counted_write.paperlib_counted = True
+    return counted_write
+
+
+def _new_cell(*_):
+    """At the start of a cell: no output yet; count what it prints."""
+    _outputs.update(displays=0, text=0)
+    for stream in (sys.stdout, sys.stderr):
+        if not getattr(stream.write, "paperlib_counted", False):
+            stream.write = _counted(stream.write)
+
+
+def _install_counters(shell) -> bool:
+    """Count the outputs of each cell (once per shell); False if the kernel cannot."""
+    pub = getattr(shell, "display_pub", None)
+    if getattr(pub, "_paperlib_counted", False):
+        return True
+    if not hasattr(pub, "register_hook") or not hasattr(shell, "events"):
+        return False
+
+    def hook(msg):
+        if msg.get("header", {}).get("msg_type") == "display_data":
+            _outputs["displays"] += 1
+        return msg
+
+    pub.register_hook(hook)
+    shell.events.register("pre_run_cell", _new_cell)
+    for stream in (sys.stdout, sys.stderr):   # the cell running now
+        if not getattr(stream.write, "paperlib_counted", False):
+            stream.write = _counted(stream.write)
+    pub._paperlib_counted = True
+    return True
+
+
+def _cell_outputs(shell) -> tuple[int, int]:
+    """Displays and printed texts of the running cell so far."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    return _outputs["displays"], _outputs["text"]
+
+
+def _cell_has_output(shell) -> bool:
+    return _cell_outputs(shell) != (0, 0)
+
+
+class _CellBar:
+    """A tqdm notebook bar that takes itself out of the cell's output when it closes."""
+
+    def __init__(self, shell, bar):
+        self._shell, self._bar = shell, bar
+        self._displays = _cell_outputs(shell)[0]     # the bar's own display
+
+    def update(self, n: int = 1) -> None:
+        """Count ``n`` steps (as tqdm)."""
+        self._bar.update(n)
+
+    def close(self) -> None:
+        """Close the bar and clear the cell's output, if the bar is still all of it."""
+        if self._bar is None:
+            return
+        self._bar.close()
+        self._bar = None
+        if _cell_outputs(self._shell) == (self._displays, 0):
+            from IPython.display import clear_output
+            clear_output()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
+
+_kernel_shell()       # in a Jupyter kernel: count displays from the import on
 
 
 def progress(total: int | None, desc: str, expected_seconds: float | None = None,

@@ -106,7 +106,8 @@ def main(argv=None):
     print(f"{f'wall-clock, {jobs} at once':45s} {wall:6.1f} s")
     out = summary.write_markdown()
     figures = sorted(p.name for p in figures_dir().glob("*.png"))
-    print(f"wrote {len(figures)} figures and {out.relative_to(ROOT)} in {figures_dir().name}/")
+    shown = out.relative_to(ROOT) if out.is_relative_to(ROOT) else out   # PAPERLIB_FIGURES
+    print(f"wrote {len(figures)} figures and {shown} in {figures_dir().name}/")
 
 
 if __name__ == "__main__":

@@ -75,14 +75,66 @@ def test_response_and_locus_says_whether_the_loop_is_stable():
     assert np.hypot(crosses.get_xdata(), crosses.get_ydata()).max() > 1.0
 
 
+def _controls(panel):
+    return [c for row in panel.children[:-1] for c in row.children]
+
+
 def test_interactive_panel_has_the_controls(capsys):
     pytest.importorskip("ipywidgets")
     panel = figures.interactive_panel(PAPER_MODEL, kp=0.02)
-    sliders = [c for row in panel.children[:-1] for c in row.children]
+    sliders = _controls(panel)
     names = [c.description for c in sliders]
-    assert names == ["plant delay D", "assumed delay Dm", "horizon", "Kp [u/rad]",
-                     "Ki [u/rad/sample]", "predictor", "model gain error"]
-    assert sliders[0].value == PAPER_MODEL.delay and sliders[3].value == pytest.approx(0.02)
+    assert names == ["plant delay D", "assumed delay Dm", "horizon", "predictor", "Kp [u/rad]",
+                     "Ki [u/rad/sample]", "model gain error"]
+    assert sliders[0].value == PAPER_MODEL.delay and sliders[4].value == pytest.approx(0.02)
+    # redrawn when a slider is released, not at every step of a drag
+    assert not any(getattr(c, "continuous_update", False) for c in sliders)
+
+
+def test_interactive_panel_has_fixed_widget_ids(capsys):
+    pytest.importorskip("ipywidgets")
+    first = figures.interactive_panel(PAPER_MODEL, kp=0.02)
+    ids = [first.model_id, first.children[-1].model_id] + [c.model_id for c in _controls(first)]
+    assert first.model_id == f"{figures.whatif.PANEL_ID}-box"
+    second = figures.interactive_panel(PAPER_MODEL, kp=0.02)
+    assert [second.model_id, second.children[-1].model_id] + [
+        c.model_id for c in _controls(second)] == ids
+    assert first.comm is None and second.comm is not None     # the first one closed
+    bundle = second._repr_mimebundle_()
+    assert bundle["application/vnd.jupyter.widget-view+json"]["model_id"] == ids[0]
+
+
+def test_interactive_panel_sliders_act_over_their_whole_range(capsys):
+    pytest.importorskip("ipywidgets")
+    panel = figures.interactive_panel(PAPER_MODEL, kp=0.02, predictor=False)
+    c = {s.description: s for s in _controls(panel)}
+    horizon, assumed = c["horizon"], c["assumed delay Dm"]
+    assert horizon.max == assumed.value == PAPER_MODEL.delay    # no longer horizon than Dm
+    for name in ("assumed delay Dm", "horizon", "model gain error"):
+        assert c[name].disabled                                 # they act on the predictor only
+    c["predictor"].value = True
+    assert not any(s.disabled for s in _controls(panel))
+    horizon.value = assumed.value
+    assumed.value = 4
+    assert (horizon.max, horizon.value) == (4, 4)
+    # the delay moves sample by sample: at least 12 px of track a sample (besides the
+    # description and the readout, about 150 px)
+    width = int(c["plant delay D"].layout.width.removesuffix("px"))
+    assert (width - 150) / (c["plant delay D"].max - c["plant delay D"].min) >= 12
+
+
+def test_interactive_panel_redraws_in_place(capsys):
+    pytest.importorskip("ipywidgets")
+    panel = figures.interactive_panel(PAPER_MODEL, kp=0.02)
+    image = panel.children[-1]
+    before = image.value
+    assert before[:8] == b"\x89PNG\r\n\x1a\n"
+    c = {s.description: s for s in _controls(panel)}
+    c["plant delay D"].value = 12
+    after = image.value
+    assert after != before and after[:8] == b"\x89PNG\r\n\x1a\n"
+    c["plant delay D"].value = PAPER_MODEL.delay                # back: the same picture
+    assert image.value == before
 
 
 def test_interactive_panel_stores_a_picture_for_pages_without_a_kernel(capsys):

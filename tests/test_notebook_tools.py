@@ -2,6 +2,7 @@
 
 import importlib.util
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -81,10 +82,12 @@ def test_student_copy_drops_answers_and_empties_exercise_cells():
     assert text[0] == "# 01 · Title"
     assert text[1] == "x = 1\nprint(x)" and copy["cells"][1]["outputs"] == out
     assert "kept: not an answer" in text[2]
-    assert text[3] == "## Exercises\n\n1. Why?\n\n2. How?"
-    assert text[4] == "" and copy["cells"][4]["outputs"] == []
-    assert copy["cells"][4]["execution_count"] is None
-    assert "pl.versions()" in text[5]
+    # the exercises cell is split: its heading, then each exercise and an empty code cell
+    assert text[3:8] == ["## Exercises", "1. Why?", "", "2. How?", ""]
+    assert [c["cell_type"] for c in copy["cells"][4:8]] == ["markdown", "code"] * 2
+    assert text[8] == "" and copy["cells"][8]["outputs"] == []
+    assert copy["cells"][8]["execution_count"] is None
+    assert "pl.versions()" in text[9]
     assert "widgets" not in copy["metadata"]
     assert "Because" in "".join(nb["cells"][3]["source"])          # the original is untouched
 
@@ -96,9 +99,13 @@ def test_student_copies_of_every_notebook(tmp_path):
     for path in NOTEBOOKS:
         original = json.loads(path.read_text())
         copy = json.loads((tmp_path / path.name).read_text())
-        assert len(copy["cells"]) == len(original["cells"])
-        exercises = "".join("".join(c["source"]) for c in copy["cells"]
-                            if c["cell_type"] == "markdown" and "Exercises" in "".join(c["source"]))
+        ids = {c["id"] for c in original["cells"]}               # every cell kept, in order
+        assert [c["id"] for c in copy["cells"] if c["id"] in ids] == [
+            c["id"] for c in original["cells"]]
+        start = next(i for i, c in enumerate(copy["cells"]) if c["cell_type"] == "markdown"
+                     and "".join(c["source"]).startswith("## Exercises"))
+        exercises = "".join("".join(c["source"]) for c in copy["cells"][start:]
+                            if c["cell_type"] == "markdown")
         assert "<details>" not in exercises and "Answer" not in exercises
         assert "1." in exercises and "2." in exercises          # the questions stay
 
@@ -126,15 +133,60 @@ def test_book_summary_page_holds_every_stored_table():
     page = book.summary_page(NOTEBOOKS)
     for path in NOTEBOOKS:
         assert f"(notebooks/{path.stem}.ipynb)" in page
-    assert page.count("<table") == sum(book.stored_summary(p) is not None for p in NOTEBOOKS)
-    assert page.count("<table") >= 1
+    # found from the outputs, whatever the cell that filled it (09 and 11 use helpers)
+    assert all(book.stored_summary(p) is not None for p in NOTEBOOKS)
+    assert page.count("<table") == len(NOTEBOOKS)
+    cells = re.findall(r"<td[^>]*>(.*?)</td>", page)
+    assert cells and not [c for c in cells if c in ("NaN", "None", "nan")]
+    assert "<th></th>" not in page                               # no row numbers
 
 
-def test_book_chapters_name_the_uncommitted_figures_instead_of_linking_them():
+def test_book_summary_rows_from_a_pandas_table_with_row_numbers(tmp_path, monkeypatch):
+    book = _script("book")
+    monkeypatch.setattr(book, "FIGURES", tmp_path)
+    html = ("<table><thead><tr><th></th><th>quantity</th><th>paper</th><th>ours</th>"
+            "<th>unit</th><th>note</th></tr></thead><tbody><tr><th>0</th><td>gain</td>"
+            "<td>NaN</td><td>None</td><td></td><td>a note cut by pa...</td></tr></tbody></table>")
+    path = tmp_path / "05_x.ipynb"
+    code = {"cell_type": "code", "metadata": {}, "source": ["rec.write()"],
+            "outputs": [{"output_type": "execute_result", "metadata": {},
+                         "data": {"text/html": [html], "text/plain": ["..."]}}]}
+    path.write_text(json.dumps(_notebook([code])))
+    row = dict(quantity="gain", paper="", ours="", unit="", note="a note cut by pa...")
+    assert book.stored_summary(path) == [row]
+    (tmp_path / "summary").mkdir()                    # the record of its last run: whole notes
+    (tmp_path / "summary" / "05_x.json").write_text(json.dumps(
+        [dict(quantity="gain", paper=None, ours=None, unit="", note="a note cut by pandas")]))
+    assert book.stored_summary(path)[0]["note"] == "a note cut by pandas"
+    table = book.summary_table(book.stored_summary(path))
+    assert "NaN" not in table and "None" not in table and "a note cut by pandas" in table
+
+
+def test_book_front_page_lists_every_chapter_by_part():
+    book = _script("book")
+    front = book.front_page(NOTEBOOKS)
+    assert "<!-- chapters" not in front
+    assert "make lab LAB_DIR=student" in front and "make student" in front
+    for path in NOTEBOOKS:
+        assert f"[{book.title_of(path)}](notebooks/{path.stem}.ipynb)" in front
+    positions = [front.index(f"### {caption}") for _, caption in book.PARTS]
+    assert positions == sorted(positions)
+    assert "(summary.md)" in front and "(ERRATA.md)" in front
+
+
+def test_book_chapters_show_the_animations_or_say_how_to_make_them(tmp_path, monkeypatch):
     # figures/ is written by make reproduce and not committed: a clone's book cannot link there
     book = _script("book")
-    for path in NOTEBOOKS:
-        chapter = book.chapter(path)
-        assert "](../figures/" not in chapter
-        if "](../figures/" in path.read_text():
-            assert "(written by `make reproduce`)" in chapter
+    linking = [p for p in NOTEBOOKS if "](../figures/" in p.read_text()]
+    assert linking
+    for figures in (book.FIGURES, tmp_path):          # the figures present, and none
+        monkeypatch.setattr(book, "FIGURES", figures)
+        for path in NOTEBOOKS:
+            chapter = book.chapter(path)
+            assert "](../figures/" not in chapter
+            for name in book.linked_figures(path):
+                if (figures / name).is_file():
+                    assert f"](figures/{name})" in chapter
+                else:
+                    assert "`make reproduce`" in chapter and f"](figures/{name})" not in chapter
+    assert book.missing_figures(NOTEBOOKS) == [p.name[:2] for p in linking]

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 from typing import TYPE_CHECKING
 
+import numpy as np
 import pandas as pd
 
 from .paths import figures_dir
@@ -13,9 +14,29 @@ from .paths import figures_dir
 if TYPE_CHECKING:
     from pathlib import Path
 
-__all__ = ["SUMMARY_COLUMNS", "Summary", "write_markdown"]
+__all__ = ["SUMMARY_COLUMNS", "Summary", "SummaryTable", "write_markdown"]
 
 SUMMARY_COLUMNS = ["quantity", "paper", "ours", "unit", "note"]
+
+
+class SummaryTable(pd.DataFrame):
+    """The table :meth:`Summary.write` returns: a DataFrame shown in full in a notebook.
+
+    Its HTML has no row numbers, empty cells where there is no value (not ``NaN`` or
+    ``None``) and every note and quantity whole (pandas would cut them at 50
+    characters), so the stored output holds the same rows as ``figures/summary/*.json``
+    and the book can show them from a clone. Everything else is a plain DataFrame;
+    ``.round()`` and the like keep the class.
+    """
+
+    @property
+    def _constructor(self):
+        return SummaryTable
+
+    def _repr_html_(self) -> str:
+        shown = pd.DataFrame(self).fillna(np.nan)          # None -> NaN, shown as ""
+        return shown.to_html(index=False, na_rep="", max_rows=None, max_cols=None,
+                             classes="paperlib-summary")
 
 
 class Summary:
@@ -54,22 +75,23 @@ class Summary:
         self.rows.append(dict(quantity=quantity, paper=paper, ours=ours, unit=unit, note=note))
         return self
 
-    def table(self) -> pd.DataFrame:
+    def table(self) -> SummaryTable:
         """The rows so far as a DataFrame.
 
         Returns
         -------
-        pandas.DataFrame
-            Columns :data:`SUMMARY_COLUMNS`, one row per :meth:`add`.
+        SummaryTable
+            A DataFrame with columns :data:`SUMMARY_COLUMNS`, one row per :meth:`add`,
+            displayed whole in a notebook.
         """
-        return pd.DataFrame(self.rows, columns=SUMMARY_COLUMNS)
+        return SummaryTable(self.rows, columns=SUMMARY_COLUMNS)
 
-    def write(self) -> pd.DataFrame:
+    def write(self) -> SummaryTable:
         """Write ``figures/summary/<notebook>.json`` and return the table.
 
         Returns
         -------
-        pandas.DataFrame
+        SummaryTable
             :meth:`table`.
         """
         folder = figures_dir() / "summary"

@@ -121,7 +121,7 @@ def fig10_margins(runs: Mapping[float, Mapping[str, Sequence[pd.DataFrame]]],
     """
     if not runs or not all(runs.values()):
         raise ValueError("runs is empty; give {gain_margin: {scheme: [closed_loop DataFrames]}}.")
-    fig, axes = plt.subplots(1, len(runs), figsize=(3.4 * len(runs), 3.3), squeeze=False,
+    fig, axes = plt.subplots(1, len(runs), figsize=(2.6 * len(runs), 3.0), squeeze=False,
                              sharey=True)
     for ax, (margin, loops) in zip(axes[0], runs.items(), strict=True):
         first = next(iter(loops.values()))[0]

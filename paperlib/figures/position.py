@@ -145,7 +145,7 @@ def draw_field(ax: Axes, field_px: tuple[float, float], view_px: tuple[float, fl
 def plot_paths(panels: Mapping[str, Mapping[str, np.ndarray]], waypoints: ArrayLike,
                start: ArrayLike, field_px: tuple[float, float], robot_px: tuple[float, float],
                view_px: tuple[float, float] = (350.0, 200.0), every: int = 40,
-               ncols: int = 3) -> Figure:
+               ncols: int = 2) -> Figure:
     """Actual trajectories in the field, drawn to scale, one panel per group of runs.
 
     Parameters
@@ -161,7 +161,8 @@ def plot_paths(panels: Mapping[str, Mapping[str, np.ndarray]], waypoints: ArrayL
     every : int
         Draw the robot every ``every`` samples.
     ncols : int
-        Panels per row.
+        Panels per row (two: each panel stays legible at a page's width). The legend
+        takes the first free panel of the grid, else a line below it.
 
     Returns
     -------
@@ -171,8 +172,10 @@ def plot_paths(panels: Mapping[str, Mapping[str, np.ndarray]], waypoints: ArrayL
     ncols = min(ncols, n)
     nrows = int(np.ceil(n / ncols))
     width = 4.2 * ncols
-    fig, axes = plt.subplots(nrows, ncols, figsize=(width, nrows * 4.2 * view_px[1] / view_px[0]
-                                                    + 0.9 * nrows), squeeze=False)
+    # per row: the field drawn to scale in about 3.5 in of a panel's width, plus its labels;
+    # a line for the legend below when no panel is free
+    height = nrows * (3.5 * view_px[1] / view_px[0] + 0.8) + (0.5 if n == nrows * ncols else 0)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(width, height), squeeze=False)
     points = np.vstack([np.asarray(start)[:2], waypoints])
     for ax, (title, runs) in zip(axes.flat, panels.items(), strict=False):
         draw_field(ax, field_px, view_px)
@@ -190,9 +193,14 @@ def plot_paths(panels: Mapping[str, Mapping[str, np.ndarray]], waypoints: ArrayL
     for ax in axes.flat[n:]:
         ax.axis("off")
     handles, labels = axes.flat[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=4, frameon=False)
-    axes[0, 0].set_ylabel("y [px]")
-    fig.tight_layout(rect=(0, 0.07, 1, 1))
+    for ax in axes[:, 0]:
+        ax.set_ylabel("y [px]")
+    if n < axes.size:                          # a free panel: the legend goes there
+        axes.flat[n].legend(handles, labels, loc="center", frameon=False)
+        fig.tight_layout()
+    else:
+        fig.legend(handles, labels, loc="lower center", ncol=4, frameon=False)
+        fig.tight_layout(rect=(0, 0.5 / height, 1, 1))
     return fig
 
 
@@ -215,7 +223,7 @@ def plot_sweep(summary: pd.DataFrame, metrics: Sequence[str],
     matplotlib.figure.Figure
     """
     labels = labels or {}
-    fig, axes = plt.subplots(1, len(metrics), figsize=(3.4 * len(metrics), 3.0), squeeze=False)
+    fig, axes = plt.subplots(1, len(metrics), figsize=(2.6 * len(metrics), 2.8), squeeze=False)
     delays = sorted(summary.index.get_level_values(0).unique())
     schemes = list(dict.fromkeys(summary.index.get_level_values(1)))
     for ax, m in zip(axes[0], metrics, strict=True):

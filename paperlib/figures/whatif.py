@@ -28,7 +28,7 @@ if TYPE_CHECKING:
     from ..model import RobotModel
     from .picture_box import PictureBox
 
-__all__ = ["interactive_panel", "plot_delay_mismatch", "plot_estimator_bias",
+__all__ = ["PANEL_ID", "interactive_panel", "plot_delay_mismatch", "plot_estimator_bias",
            "plot_response_and_locus", "plot_stability_limits_vs_delay", "plot_stability_map"]
 
 
@@ -246,6 +246,26 @@ def plot_estimator_bias(summary: pd.DataFrame, coefficient: str = "a1") -> Figur
     return fig
 
 
+def _response_title(row: Mapping[str, Any]) -> str:
+    verdict = "stable" if row["stable"] else "UNSTABLE"
+    return f"{verdict}: IAE {row['iae']:.3f} rad s, overshoot {row['overshoot']:.0f} %"
+
+
+def _fed_label(predictor: bool) -> str:
+    return "fed to the PI" + (" (prediction)" if predictor else "")
+
+
+def _locus_title(k_c: float) -> str:
+    limit = f"{k_c:.4f}" if np.isfinite(k_c) else "> 10"
+    return rf"poles for $K_p$ = 0..1.5 $K_{{p,c}}$; $K_{{p,c}}$ = {limit}"
+
+
+def _locus_points(poles: np.ndarray, gains: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The traced poles (the columns not identically 0) as one array, and each one's Kp."""
+    z = poles[:, np.abs(poles).max(axis=0) > 0]
+    return z.ravel(), np.repeat(gains, z.shape[1])
+
+
 def plot_response_and_locus(result: Mapping[str, Any], t_max: float = 5.0) -> Figure:
     """A set-point step of one loop and its closed-loop poles as Kp sweeps up to beyond the limit.
 
@@ -274,42 +294,120 @@ def plot_response_and_locus(result: Mapping[str, Any], t_max: float = 5.0) -> Fi
     with np.errstate(invalid="ignore"):
         ax_t.plot(t, np.clip(traj["theta_true"], -5, 5), label=r"heading $\theta$")
         ax_t.plot(t, np.clip(traj["theta_fed"], -5, 5), ":",
-                  label="fed to the PI" + (" (prediction)" if predictor else ""))
+                  label=_fed_label(predictor))
     ax_t.axhline(paper.STEP_SETPOINT_RAD, color="k", ls="--", lw=0.8)
     ax_t.set_xlim(0.0, t_max)
     ax_t.set_ylim(-0.3, 1.8)
     ax_t.set_xlabel("t [s]")
     ax_t.set_ylabel(r"$\theta$ [rad]")
-    verdict = "stable" if row["stable"] else "UNSTABLE"
-    ax_t.set_title(f"{verdict}: IAE {row['iae']:.3f} rad s, overshoot {row['overshoot']:.0f} %")
+    ax_t.set_title(_response_title(row))
     ax_t.legend(loc="upper right", frameon=True, framealpha=0.9)
     circle = np.exp(1j * np.linspace(0, 2 * np.pi, 361))
     ax_z.plot(circle.real, circle.imag, "k", lw=0.8)
-    z = poles[:, np.abs(poles).max(axis=0) > 0]
-    dots = ax_z.scatter(z.real.ravel(), z.imag.ravel(), c=np.repeat(gains, z.shape[1]),
-                        s=2, cmap="viridis")
+    z, colour = _locus_points(poles, gains)
+    dots = ax_z.scatter(z.real, z.imag, c=colour, s=2, cmap="viridis")
     ax_z.plot(now.real, now.imag, "rx", ms=7, mew=1.5)
     ax_z.set_xlim(-1.4, 1.4)
     ax_z.set_ylim(-1.4, 1.4)
     ax_z.set_aspect("equal")
     ax_z.set_xlabel("Re z")
     ax_z.set_ylabel("Im z")
-    limit = f"{k_c:.4f}" if np.isfinite(k_c) else "> 10"
-    ax_z.set_title(rf"poles for $K_p$ = 0..1.5 $K_{{p,c}}$; $K_{{p,c}}$ = {limit}")
+    ax_z.set_title(_locus_title(k_c))
     fig.colorbar(dots, ax=ax_z, label=r"$K_p$ [u/rad]", shrink=0.8)
     fig.tight_layout()
     return fig
+
+
+#: The widget ids of the panel (``model_id``, the comm id ipywidgets lets a widget
+#: choose): fixed, so that running the notebook stores the same output every time (a
+#: random id would change the file at each run, and JupyterLab's autosave would write
+#: it). Opening a new panel closes the previous one's widgets first, so an id is never
+#: used by two live widgets; one panel is live at a time.
+PANEL_ID = "paperlib-whatif-panel"
+_live_panel: list = []
+
+#: Resolution of the panel's live figure [dots per inch] (9 x 3.6 in: 720 x 288 pixels).
+PANEL_DPI = 80
+
+
+class _PanelFigure:
+    """A figure of :func:`plot_response_and_locus` whose lines are replaced in place.
+
+    Drawing the figure anew (axes, ticks, legend, colour bar, layout) takes longer
+    than the simulation. Here the parts that never change (axes, ticks, labels, unit
+    circle) are drawn once and kept as a bitmap; an update copies it back and draws
+    on it only what changed (the lines, the poles, the titles, the legend and the
+    colour bar), as matplotlib's blitting does for animations.
+    """
+
+    def __init__(self, result: Mapping[str, Any], dpi: float):
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+        self.fig = plot_response_and_locus(result)
+        plt.close(self.fig)                   # not pyplot's: drawn here only, never shown
+        self.fig.set_dpi(dpi)
+        self.canvas = FigureCanvasAgg(self.fig)
+        ax_t, ax_z, colour_bar = self.fig.axes[:3]
+        self.ax_t, self.ax_z = ax_t, ax_z
+        self.true, self.fed = ax_t.get_lines()[:2]
+        legend = ax_t.get_legend()
+        self.legend_fed = legend.get_texts()[1]
+        self.dots = ax_z.collections[0]
+        self.now = [ln for ln in ax_z.get_lines() if ln.get_marker() == "x"][0]
+        self.moving = [self.true, self.fed, legend, ax_t.title, self.dots, self.now,
+                       ax_z.title, colour_bar]
+        for artist in self.moving:
+            artist.set_animated(True)
+        self.canvas.draw()                    # all but the moving parts
+        self.background = self.canvas.copy_from_bbox(self.fig.bbox)
+
+    def update(self, result: Mapping[str, Any]) -> None:
+        """Show ``result`` (:func:`paperlib.studies.whatif.loop_response_and_poles`)."""
+        with np.errstate(invalid="ignore"):
+            self.true.set_data(result["t"], np.clip(result["theta_true"], -5, 5))
+            self.fed.set_data(result["t"], np.clip(result["theta_fed"], -5, 5))
+        self.legend_fed.set_text(_fed_label(result["predictor"]))
+        self.ax_t.set_title(_response_title(result["metrics"]))
+        z, colour = _locus_points(result["poles"], result["gains"])
+        self.dots.set_offsets(np.column_stack([z.real, z.imag]))
+        self.dots.set_array(colour)
+        self.dots.set_clim(float(result["gains"][0]), float(result["gains"][-1]))
+        self.now.set_data(result["poles_now"].real, result["poles_now"].imag)
+        self.ax_z.set_title(_locus_title(result["critical_kp"]))
+
+    def png(self) -> bytes:
+        """The figure as PNG (fast zlib level: the image goes over a local socket)."""
+        import io
+
+        from PIL import Image
+
+        self.canvas.restore_region(self.background)
+        for artist in self.moving:
+            self.fig.draw_artist(artist)
+        pixels = np.asarray(self.canvas.buffer_rgba())[..., :3]
+        buffer = io.BytesIO()
+        Image.fromarray(pixels).save(buffer, format="png", compress_level=1)
+        return buffer.getvalue()
 
 
 def interactive_panel(model: RobotModel, kp: float = 0.015, ki: float = 0.0,
                       predictor: bool = False, gain_error: float = 0.0) -> PictureBox:
     """Sliders for the delays, gains, predictor and model error over one loop.
 
-    Redraws :func:`plot_response_and_locus` on every change.
+    Shows :func:`plot_response_and_locus` and updates it on every change: the
+    lines of one figure are replaced in place and the figure sent as a PNG
+    (an ``ipywidgets.Image``), and the loops already computed are kept (the
+    last 256 settings), so a change redraws in about a tenth of a second.
 
     Needs ipywidgets (and a live kernel to react). The controls: the
-    plant's delay, the delay the predictor assumes, Kp, Ki, predictor
-    on/off, horizon and the model's gain error.
+    plant's delay, the delay the predictor assumes, the horizon (0 to the
+    assumed delay: a longer one predicts no further), Kp, Ki, predictor on/off
+    and the model's gain error (the assumed delay, horizon and gain error act
+    on the predictor only, and are greyed out without it). The sliders
+    redraw when released; the delays can also be typed into their readouts.
+
+    The widgets have fixed ids (:data:`PANEL_ID`): a new panel closes the
+    widgets of the previous one, so only the last panel made is live.
 
     Parameters
     ----------
@@ -329,38 +427,80 @@ def interactive_panel(model: RobotModel, kp: float = 0.015, ki: float = 0.0,
         data also hold a static picture of the panel at the initial settings,
         which a page without a live kernel shows instead of the sliders.
     """
+    from functools import lru_cache
+
     import ipywidgets as w
-    from IPython.display import display
 
     from ..prediction import default_horizon
     from .picture_box import RUN_TO_MOVE, PictureBox
 
+    while _live_panel:                        # free the fixed ids of the previous panel
+        _live_panel.pop().close()
+
+    def make(kind, name, *args, **kwargs):
+        widget = kind(*args, model_id=f"{PANEL_ID}-{name}", **kwargs)
+        _live_panel.append(widget)
+        return widget
+
     d = model.delay
     style = {"description_width": "initial"}
+    # 1..3D on a 480 px slider: about 16 px a sample, so a drag can stop on each one
+    wide = {"style": style, "continuous_update": False, "layout": w.Layout(width="480px")}
+    narrow = {"style": style, "continuous_update": False, "layout": w.Layout(width="360px")}
     controls = {
-        "true_delay": w.IntSlider(d, 1, 3 * d, description="plant delay D", style=style),
-        "assumed_delay": w.IntSlider(d, 1, 3 * d, description="assumed delay Dm", style=style),
-        "kp": w.FloatLogSlider(kp, base=10, min=-3, max=0.5, step=0.02, readout_format=".4f",
-                               description="Kp [u/rad]", style=style),
-        "ki": w.FloatSlider(ki, min=0.0, max=0.02, step=0.0001, readout_format=".4f",
-                            description="Ki [u/rad/sample]", style=style),
-        "predictor": w.Checkbox(predictor, description="predictor"),
-        "horizon": w.IntSlider(default_horizon(d), 0, 3 * d, description="horizon", style=style),
-        "gain_error": w.FloatSlider(gain_error, min=-0.5, max=0.5, step=0.05,
-                                    description="model gain error", style=style),
+        "true_delay": make(w.IntSlider, "true_delay", d, 1, 3 * d,
+                           description="plant delay D", **wide),
+        "assumed_delay": make(w.IntSlider, "assumed_delay", d, 1, 3 * d,
+                              description="assumed delay Dm", **wide),
+        "horizon": make(w.IntSlider, "horizon", default_horizon(d), 0, d,
+                        description="horizon", **narrow),
+        "kp": make(w.FloatLogSlider, "kp", kp, base=10, min=-3, max=0.5, step=0.02,
+                   readout_format=".4f", description="Kp [u/rad]", **narrow),
+        "ki": make(w.FloatSlider, "ki", ki, min=0.0, max=0.02, step=0.0001,
+                   readout_format=".4f", description="Ki [u/rad/sample]", **narrow),
+        "predictor": make(w.Checkbox, "predictor", predictor, description="predictor"),
+        "gain_error": make(w.FloatSlider, "gain_error", gain_error, min=-0.5, max=0.5,
+                           step=0.05, description="model gain error", **narrow),
     }
 
     from ..studies import whatif as wi  # on first use: it imports scipy.signal (seconds)
 
-    def draw(**settings):
-        fig = plot_response_and_locus(wi.loop_response_and_poles(model, **settings))
-        display(fig)
-        plt.close(fig)
+    def settings():
+        return {name: c.value for name, c in controls.items()}
 
-    out = w.interactive_output(draw, controls)
-    rows = [w.HBox([controls["true_delay"], controls["assumed_delay"], controls["horizon"]]),
-            w.HBox([controls["kp"], controls["ki"]]),
-            w.HBox([controls["predictor"], controls["gain_error"]])]
+    @lru_cache(maxsize=256)
+    def compute(items):
+        return wi.loop_response_and_poles(model, **dict(items))
+
+    def result():
+        return compute(tuple(sorted(settings().items())))
+
+    def only_with_predictor(*_):
+        for name in ("assumed_delay", "horizon", "gain_error"):
+            controls[name].disabled = not controls["predictor"].value
+
+    def horizon_to_delay(change):
+        controls["horizon"].max = change["new"]        # clips the value to it
+
+    figure = _PanelFigure(result(), PANEL_DPI)
+    image = make(w.Image, "figure", value=figure.png(), format="png",
+                 layout=w.Layout(width=f"{9.0 * PANEL_DPI:.0f}px"))
+
+    def redraw(*_):
+        figure.update(result())
+        image.value = figure.png()
+
+    only_with_predictor()
+    controls["predictor"].observe(only_with_predictor, names="value")
+    controls["assumed_delay"].observe(horizon_to_delay, names="value")
+    with_horizon = w.HBox([controls["horizon"], controls["predictor"]])
+    _live_panel.append(with_horizon)
+    for c in controls.values():
+        c.observe(redraw, names="value")
+    rows = [w.HBox([controls["true_delay"]]), w.HBox([controls["assumed_delay"]]),
+            with_horizon, w.HBox([controls["kp"], controls["ki"]]),
+            w.HBox([controls["gain_error"]])]
+    _live_panel.extend(rows[:2] + rows[3:])
 
     def picture():
         """The figure at the sliders' current settings, which its title lists.
@@ -370,14 +510,15 @@ def interactive_panel(model: RobotModel, kp: float = 0.015, ki: float = 0.0,
         matplotlib.figure.Figure
             :func:`plot_response_and_locus` of the current settings, with a suptitle.
         """
-        settings = {name: c.value for name, c in controls.items()}
-        fig = plot_response_and_locus(wi.loop_response_and_poles(model, **settings))
-        shown = (f"D = {settings['true_delay']}, Dm = {settings['assumed_delay']}, "
-                 f"horizon {settings['horizon']}, Kp = {settings['kp']:.4f}, "
-                 f"Ki = {settings['ki']:.4f}, predictor {'on' if settings['predictor'] else 'off'}"
-                 f", gain error {settings['gain_error']:+.2f}")
+        now = settings()
+        fig = plot_response_and_locus(result())
+        shown = (f"D = {now['true_delay']}, Dm = {now['assumed_delay']}, "
+                 f"horizon {now['horizon']}, Kp = {now['kp']:.4f}, "
+                 f"Ki = {now['ki']:.4f}, predictor {'on' if now['predictor'] else 'off'}"
+                 f", gain error {now['gain_error']:+.2f}")
         fig.suptitle(f"{RUN_TO_MOVE}\n(at {shown})", fontsize=9)
         fig.subplots_adjust(top=0.78)
         return fig
 
-    return PictureBox([*rows, out], picture)
+    panel = make(PictureBox, "box", [*rows, image], picture)
+    return panel

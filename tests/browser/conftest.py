@@ -25,12 +25,17 @@ REQUIRED = os.environ.get("PAPERLIB_BROWSER_TESTS") == "required"
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
                  "--disable-background-networking", "--disable-component-update",
                  "--disable-sync", "--no-first-run", "--disable-default-apps"]
+#: JupyterLab's autosave interval on the test server [s].
+AUTOSAVE_S = 3
 # JupyterLab settings for the test server: every cell in the page (no virtual scrolling,
 # so a locator finds any cell) and no news or update checks (no network, no toast).
 LAB_SETTINGS = {
     "@jupyterlab/notebook-extension/tracker.jupyterlab-settings": {"windowingMode": "none"},
     "@jupyterlab/apputils-extension/notification.jupyterlab-settings":
         {"fetchNews": "false", "checkForUpdates": False},
+    # autosave every few seconds (default 120 s): a test can wait past one
+    "@jupyterlab/docmanager-extension/plugin.jupyterlab-settings":
+        {"autosave": True, "autosaveInterval": AUTOSAVE_S},
 }
 _skipped = []
 
@@ -110,6 +115,7 @@ class Lab:
     def __init__(self, root, port, token):
         self.root, self.port, self.token = root, port, token
         self.base = f"http://127.0.0.1:{port}"
+        self.autosave_s = AUTOSAVE_S
 
     def kernel_idle(self, name, timeout=90):
         """Wait until the server's kernel for notebook ``name`` has started and is idle."""
