@@ -47,6 +47,14 @@ HEADING = re.compile(r"^#+\s+(.+?)\s*$", flags=re.M)
 # asked-for numbers cannot be read to the digits the exercises ask for.
 CLEARED = {
     "04_els_iv_pem": [
+        {"cell": "cell-12", "outputs": "text",
+         "replace": ("Nor does a positive margin stop them: the next cell\nfits a first-order "
+                     "noise model (exercise 1), every margin is positive, and $x$\nand $y$ "
+                     "still wander over several standard errors.",
+                     "Does a positive margin stop them? The next cell fits a\nfirst-order "
+                     "noise model: what it gives is exercise 1."),
+         "what": "a sentence of the lesson that reads the next cell's result",
+         "why": "it states exercise 1's answer"},
         {"cell": "cell-12b", "outputs": "all",
          "what": "the convergence margins and the wander of ELS with a first-order noise model",
          "why": "they are the result exercise 1 asks you to predict and then check"},
@@ -67,6 +75,15 @@ CLEARED = {
          "what": "the settling times on the model and the set-point crossings with a "
                  "perfect camera",
          "why": "the crossings answer exercise 2"},
+        {"cell": "c09-16b", "outputs": "text",
+         "replace": ("With a perfect camera the\npredictor loop at $g$ = 3 crosses the "
+                     "set-point once instead of some five times:\nthere the repeated swings "
+                     "are the camera noise, amplified by the predictor and\npassed on by the "
+                     "gain. At the larger margins it crosses as often as with the\nnoise: "
+                     "there the swings are the gain's.",
+                     "What the perfect camera shows is exercise 2."),
+         "what": "the lesson's reading of the perfect-camera check",
+         "why": "it states exercise 2's answer"},
     ],
     "11_what_if": [
         {"cell": "cell-06", "outputs": "table",
@@ -178,6 +195,17 @@ def clear_outputs(nb, entries, name="notebook"):
                              "in scripts/student.py); update the list")
         i = index[entry["cell"]]
         cell = cells[i]
+        if entry["outputs"] == "text":           # a lesson sentence that states an answer
+            if cell["cell_type"] != "markdown":
+                raise SystemExit(f"{name}: cell {entry['cell']!r} listed with 'text' in "
+                                 "CLEARED is not markdown")
+            old, new = entry["replace"]
+            if old not in _source(cell):
+                raise SystemExit(f"{name}: the sentence to replace in cell {entry['cell']!r} "
+                                 "(CLEARED in scripts/student.py) is gone; update the list")
+            cell["source"] = _lines(_source(cell).replace(old, new))
+            done.append((entry, _where(cells, i)))
+            continue
         if cell["cell_type"] != "code":
             raise SystemExit(f"{name}: cell {entry['cell']!r} listed in CLEARED is not code")
         if entry["outputs"] == "all":
@@ -186,7 +214,7 @@ def clear_outputs(nb, entries, name="notebook"):
         elif entry["outputs"] == "table":
             cell["outputs"] = [o for o in cell["outputs"] if o["output_type"] != "execute_result"]
         else:
-            raise SystemExit(f"{name}: outputs must be 'all' or 'table', not "
+            raise SystemExit(f"{name}: outputs must be 'all', 'table' or 'text', not "
                              f"{entry['outputs']!r}")
         done.append((entry, _where(cells, i)))
     return done

@@ -1,5 +1,5 @@
 """The metrics of the path runs (paperlib.position.metrics) and the linearised heading loop of
-the law (paperlib.position.law.heading_loop_root, unstable_radius), on runs built by hand."""
+the law (paperlib.position.heading.heading_loop_root, unstable_radius), on runs built by hand."""
 
 import numpy as np
 import pandas as pd

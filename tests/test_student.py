@@ -116,6 +116,12 @@ def test_listed_outputs_are_cleared_and_the_rest_kept(copies, path):
     original, copy = _pair(copies, path)
     listed = {e["cell"]: e for e in student.CLEARED.get(path.stem, [])}
     before, after = _by_id(original), _by_id(copy)
+    for cell_id, entry in listed.items():       # a lesson sentence that states an answer
+        if entry["outputs"] == "text":
+            old, new = entry["replace"]
+            assert old in "".join(before[cell_id]["source"])
+            text = "".join(after[cell_id]["source"])
+            assert old not in text and new in text
     for cell_id, cell in before.items():
         if cell["cell_type"] != "code" or not cell["outputs"]:
             continue
@@ -128,6 +134,8 @@ def test_listed_outputs_are_cleared_and_the_rest_kept(copies, path):
             assert kept == [o for o in cell["outputs"] if o["output_type"] != "execute_result"]
             assert kept != cell["outputs"]
     for cell_id, entry in listed.items():                         # the list stays meaningful
+        if entry["outputs"] == "text":
+            continue
         outputs = before[cell_id]["outputs"]
         assert outputs, f"{cell_id} has no stored output to clear"
         if entry["outputs"] == "table":
@@ -163,6 +171,11 @@ def test_the_list_of_cleared_outputs_names_real_notebooks_and_cells():
     for stem, entries in student.CLEARED.items():
         cells = _by_id(json.loads((ROOT / "notebooks" / f"{stem}.ipynb").read_text()))
         for entry in entries:
+            if entry["outputs"] == "text":           # a sentence replaced in a markdown cell
+                assert set(entry) == {"cell", "outputs", "replace", "what", "why"}
+                assert cells[entry["cell"]]["cell_type"] == "markdown"
+                assert entry["replace"][0] in "".join(cells[entry["cell"]]["source"])
+                continue
             assert set(entry) == {"cell", "outputs", "what", "why"}
             assert entry["outputs"] in ("all", "table")
             assert cells[entry["cell"]]["cell_type"] == "code"

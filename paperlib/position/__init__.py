@@ -3,14 +3,13 @@ simulated robot, their metrics, the swap of several robots on many geometries,
 and the motion the animations draw.
 """
 
+from .heading import heading_delay_limit, heading_loop_root, unstable_radius
 from .law import (
     WaypointFollower,
     WheelMap,
     check_waypoints,
-    heading_loop_root,
     polar_law,
     unicycle_go_to,
-    unstable_radius,
     vortex_avoidance,
 )
 from .metrics import (
@@ -51,6 +50,7 @@ __all__ = [
     "goal_patterns",
     "heading_cycle",
     "heading_gaps",
+    "heading_delay_limit",
     "heading_loop_root",
     "heading_step_gains",
     "heading_step_motion",

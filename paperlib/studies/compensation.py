@@ -208,9 +208,9 @@ def fig10_summary(paper_medians: pd.DataFrame, fair_medians: pd.DataFrame, *, ba
         return table.loc["none", column] / table.loc["predictor", column]
 
     rows = [
-        (f"{procedure}: rise time without / with predictor (robot, median)",
+        (f"{procedure}: rise-time ratio, without / with predictor (robot, median)",
          ratio(pp, "rise_time"), "-", "Fig. 10: faster"),
-        (f"{procedure}: IAE without / with predictor (robot, median)",
+        (f"{procedure}: IAE ratio, without / with predictor (robot, median)",
          ratio(pp, "iae"), "-", "Fig. 10: faster"),
         (f"{procedure}: set-point crossings, without / with predictor (robot, median)",
          f"{pp.loc['none', 'crossings']:g} / {pp.loc['predictor', 'crossings']:g}", "-",
@@ -219,7 +219,7 @@ def fig10_summary(paper_medians: pd.DataFrame, fair_medians: pd.DataFrame, *, ba
          pp.loc["none", "settling_time"], "s", "Fig. 10: a long time to intercept the set-point"),
         (f"fair comparison: {band:.0%} settling ratio without / with predictor (robot)",
          ratio(fair, "settling_time"), "-", "one tuning criterion for both loops"),
-        ("fair comparison: IAE without / with predictor (robot, median)",
+        ("fair comparison: IAE ratio, without / with predictor (robot, median)",
          ratio(fair, "iae"), "-", "one tuning criterion for both loops"),
         ("best settling ratio for any gains of the sweep (robot, chosen on its own runs)",
          bound_ratio, "-", "an upper bound for any tuning rule on that grid"),

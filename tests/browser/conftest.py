@@ -48,6 +48,9 @@ def _unavailable(reason):
 
 
 def pytest_terminal_summary(terminalreporter):
+    # figures a test measured (a benchmark, not an assertion), set on the config by the test
+    for line in getattr(terminalreporter.config, "paperlib_measured", []):
+        terminalreporter.write_line(line, bold=True)
     if _skipped:
         bar = "!" * 78
         terminalreporter.write_line(bar, red=True, bold=True)
@@ -156,7 +159,11 @@ def lab(browser, tmp_path_factory):
     command = ["make", "--no-print-directory", "-C", str(ROOT), "lab", f"VENV={sys.prefix}",
                f"LAB_DIR={root}", f"LAB_PORT={port}", f"LAB_TOKEN={token}",
                f"LAB_ARGS=--LabApp.user_settings_dir={settings} "
-               f"--LabApp.workspaces_dir={tmp / 'ws'}"]
+               f"--LabApp.workspaces_dir={tmp / 'ws'} "
+               # a fresh trust database: a notebook this machine once ran and saved is
+               # trusted in the global one, and JupyterLab would then try the stored
+               # widget view (model not found) instead of the stored picture
+               "--NotebookNotary.db_file=:memory:"]
     log = (tmp / "lab.log").open("w")
     server = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, env=env,
                               start_new_session=True)

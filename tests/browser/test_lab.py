@@ -154,7 +154,7 @@ def _drag_delay_to(page, cell, value):
     return seconds
 
 
-def test_what_if_panel_shows_a_picture_then_works_when_run(lab, lab_page):
+def test_what_if_panel_shows_a_picture_then_works_when_run(lab, lab_page, pytestconfig):
     page = lab_page
     path = lab.root / WHAT_IF
     expected = _expected(path)
@@ -166,6 +166,11 @@ def test_what_if_panel_shows_a_picture_then_works_when_run(lab, lab_page):
     assert cell.count() == 1
     # Not run yet: the stored picture, not the widget's text repr.
     picture = cell.locator(".jp-OutputArea-output img")
+    try:
+        picture.first.wait_for(timeout=30_000)
+    except Exception:                                # say what the cell shows instead
+        raise AssertionError(f"no stored picture in the panel cell; it shows: "
+                             f"{cell.locator('.jp-OutputArea').inner_html()[:1500]}") from None
     assert picture.count() == 1
     assert picture.evaluate("img => img.complete && img.naturalWidth > 300")
     assert "VBox(children" not in cell.inner_text()
@@ -201,9 +206,12 @@ def test_what_if_panel_shows_a_picture_then_works_when_run(lab, lab_page):
     # Five drags of the delay slider, each to a new value (nothing cached), sample exact.
     cell.evaluate(_WATCH_REDRAW)
     times = [_drag_delay_to(page, cell, v) for v in (10, 13, 11, 15, 9)]
-    print(f"\nwhat-if panel, redraw after a slider release: median "
-          f"{statistics.median(times):.3f} s (moves: "
-          + ", ".join(f"{t:.3f}" for t in times) + ")")
+    line = (f"what-if panel, redraw after a slider release: median "
+            f"{statistics.median(times):.3f} s (moves: "
+            + ", ".join(f"{t:.3f}" for t in times) + ")")
+    print(f"\n{line}")
+    # printed again after the run, by conftest.pytest_terminal_summary
+    pytestconfig.paperlib_measured = [*getattr(pytestconfig, "paperlib_measured", []), line]
 
     assert "Error displaying widget" not in page.locator(".jp-Notebook").first.inner_text()
     assert "Error displaying widget" not in cell.inner_text()
