@@ -59,6 +59,15 @@ CLEARED = {
          "what": "the convergence margins and the wander of ELS with a first-order noise model",
          "why": "they are the result exercise 1 asks you to predict and then check"},
     ],
+    "05_validation_and_structure": [
+        {"cell": "60ba645c", "outputs": "text",
+         "replace": ("LS is biased on the position lines and its criteria inherit the bias: "
+                     "with PEM\n(exercise 1) every line picks $d = 8$.",
+                     "LS is biased on the position lines; whether its criteria inherit the "
+                     "bias is\nexercise 1."),
+         "what": "a sentence of the lesson on the delay PEM picks",
+         "why": "it states exercise 1's answer"},
+    ],
     "07_dead_time_root_locus": [
         {"cell": "cell-18", "outputs": "all",
          "what": "the table of the exact critical gain for every dead time up to 15 "
@@ -86,6 +95,13 @@ CLEARED = {
          "why": "it states exercise 2's answer"},
     ],
     "11_what_if": [
+        {"cell": "cd31046a", "outputs": "text",
+         "replace": (", and closing it makes both loops\nadmissible (exercise 4); the leak "
+                     "alone removes the PI alone from eq. (5), not the\npredictor, which it "
+                     "fails together with ELS's other coefficients.",
+                     ". Is it the cause? That is\nexercise 4."),
+         "what": "a sentence of the lesson on what closing the ELS integrator does",
+         "why": "it states exercise 4's answer"},
         {"cell": "cell-06", "outputs": "table",
          "what": "the table of the stability limits for every delay from 1 to 16 (the figure "
                  "and the printed lines stay)",
