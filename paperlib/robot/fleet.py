@@ -35,11 +35,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .params import DEFAULT_PARAMS, RobotParams, wrap_angle
+from .params import DEFAULT_PARAMS, RobotParams, schedule_changes, wrap_angle
 from .virtual import step_constants
 
 if TYPE_CHECKING:
-    from collections.abc import Sequence
+    from collections.abc import Mapping, Sequence
+    from typing import Any
 
     from numpy.typing import ArrayLike
 
@@ -67,9 +68,19 @@ class RobotFleet:
         (default 0): robot ``i`` behaves as a VirtualRobot whose
         ``network_latency`` is longer by ``extra_delay[i] * control_period``.
         This lets robots with different dead times run in one batch.
+    changes : sequence of (float, mapping of str to Any), optional
+        Scheduled changes of the build, the same for every robot:
+        ``(time_s, {name: value})`` pairs, each applied at the first control
+        sample at or after ``time_s`` [s], as in
+        :class:`paperlib.robot.VirtualRobot` (robot ``i`` stays bit for bit
+        ``VirtualRobot(params, seed=seeds[i], changes=changes)``). Validated by
+        :func:`paperlib.robot.params.schedule_changes` (ValueError). The fleet has
+        no ``run``, so a time after the end of the caller's loop is never applied.
 
     Attributes
     ----------
+    params : RobotParams
+        The build in force now (the original after :meth:`reset`).
     dt : float
         Control period [s].
     k : int
@@ -86,7 +97,8 @@ class RobotFleet:
 
     def __init__(self, n: int, params: RobotParams | None = None,
                  seeds: Sequence[int] | None = None,
-                 extra_delay: Sequence[int] | None = None) -> None:
+                 extra_delay: Sequence[int] | None = None, *,
+                 changes: Sequence[tuple[float, Mapping[str, Any]]] | None = None) -> None:
         if int(n) != n or n < 1:
             raise ValueError(f"n must be a whole number of robots >= 1, got {n!r}.")
         self.n = int(n)
@@ -103,14 +115,26 @@ class RobotFleet:
             raise ValueError(f"extra_delay must hold one whole number of samples >= 0 per robot "
                              f"({self.n}), got {extra_delay!r}.")
         self.extra_delay = extra.astype(int)
+        self._schedule = schedule_changes(changes, params)
+        self.changes = tuple((time_s, change) for _, time_s, change, _ in self._schedule)
+        self._base_params = params
         self.params = params
         self.seeds = seeds
         self.dt = params.control_period
-        for name, value in step_constants(params).items():   # the robot's own constants
-            setattr(self, f"_{name}", value)
-        p = params
-        self._turn_arm = p.motor_damping * p.wheel_base / 2
         self._robots = np.arange(self.n)
+        self._prepare()
+        self.reset()
+
+    def _prepare(self):
+        """Every constant the simulation caches from ``self.params``.
+
+        Called at construction and whenever a scheduled change (or :meth:`reset`)
+        replaces the build.
+        """
+        p = self.params
+        for name, value in step_constants(p).items():   # the robot's own constants
+            setattr(self, f"_{name}", value)
+        self._turn_arm = p.motor_damping * p.wheel_base / 2
         self._drive_gain = p.motor_damping
         # per-row constants of the stacked forward-speed (row 0) and yaw-rate (row 1) lags
         self._coulomb = np.array([[p.coulomb_friction], [p.angular_coulomb_friction]])
@@ -121,7 +145,23 @@ class RobotFleet:
         self._coulomb_full = np.broadcast_to(self._coulomb, full).copy()
         self._damping_full = np.broadcast_to(self._damping, full).copy()
         self._one_minus_decay_full = np.broadcast_to(self._one_minus_decay, full).copy()
-        self.reset()
+
+    def _apply_changes(self):
+        """Put in force the scheduled changes due at sample ``k``; refresh what is cached."""
+        while self._next_change < len(self._schedule) \
+                and self._schedule[self._next_change][0] <= self.k:
+            self.params = self._schedule[self._next_change][3]
+            self._next_change += 1
+        self._prepare()
+        self._set_command()
+
+    def _set_command(self):
+        """Servo set-points [m/s] (and their per-step share) of the commands held now."""
+        p = self.params
+        rim = self._rim_per_unit
+        self._cmd = np.stack([rim * p.servo_gain_right * self._q[0],
+                              rim * p.servo_gain_left * self._q[1]])
+        self._cmd_share = self._cmd * (1 - self._servo_decay)
 
     # -- public interface -----------------------------------------------------------------
     _walls_far = False
@@ -140,6 +180,10 @@ class RobotFleet:
         numpy.ndarray
             Shape ``(n, 3)``: the measurement at sample 0.
         """
+        if self.params is not self._base_params:       # a schedule changed the build
+            self.params = self._base_params
+            self._prepare()
+        self._next_change = 0
         p = self.params
         if initial is None:
             initial = [p.field_width_px / 2, p.field_height_px / 2, 0.0]
@@ -160,6 +204,7 @@ class RobotFleet:
         zeros = np.zeros(self.n)
         self._vw = np.zeros((2, self.n))       # forward speed [m/s], yaw rate [rad/s]
         self._rim = np.zeros((2, self.n))      # right, left servo set-points after the lag [m/s]
+        self._q = np.zeros((2, self.n))        # right, left commands held [command units]
         self._cmd = np.zeros((2, self.n))      # right, left rim speeds commanded [m/s]
         self._cmd_share = np.zeros((2, self.n))
         self._force = np.zeros((2, self.n))
@@ -206,6 +251,9 @@ class RobotFleet:
             Shape ``(n, 3)``: ``x, y`` [px, whole pixels] and ``theta`` [rad,
             unwrapped] as the vision system delivers them at the next sample.
         """
+        if self._next_change < len(self._schedule) \
+                and self._schedule[self._next_change][0] <= self.k:
+            self._apply_changes()
         p = self.params
         u1 = np.broadcast_to(np.asarray(u1, dtype=float), (self.n,))
         u2 = np.broadcast_to(np.asarray(u2, dtype=float), (self.n,))
@@ -220,10 +268,8 @@ class RobotFleet:
             self._held[self._held_at] = q1, q2
             rows = (self._held_at - self.extra_delay) % size
             q1, q2 = self._held[rows, 0, self._robots], self._held[rows, 1, self._robots]
-        rim = self._rim_per_unit
-        self._commands.append((self._tick + self._link_ticks,
-                               np.stack([rim * p.servo_gain_right * q1,
-                                         rim * p.servo_gain_left * q2])))
+        # commands in flight are held in command units, converted by the servos on arrival
+        self._commands.append((self._tick + self._link_ticks, np.stack([q1, q2])))
         self._torque = torque.copy()
         end = self._tick + self._period_ticks
         # far from every wall for the whole period: skip the per-tick wall check
@@ -231,9 +277,10 @@ class RobotFleet:
         if self._walls_far:
             self._contact[:] = False
         while self._tick < end:
-            while self._commands and self._commands[0][0] <= self._tick:
-                self._cmd = self._commands.popleft()[1]
-                self._cmd_share = self._cmd * (1 - self._servo_decay)
+            if self._commands and self._commands[0][0] <= self._tick:
+                while self._commands and self._commands[0][0] <= self._tick:
+                    self._q = self._commands.popleft()[1]
+                self._set_command()
             self._integrate()
             self._tick += 1
             if self._tick == self._next_frame:
@@ -300,9 +347,11 @@ class RobotFleet:
         arrive (a first-order lag never overshoots its input, and the drive is
         the mean of the two rims times ``2 c_m / (2 c_m + c_v) < 1``).
         """
+        p = self.params
+        rim = abs(self._rim_per_unit) * max(p.servo_gain_right, p.servo_gain_left)
         bound = max(float(np.abs(self._vw[0]).max()), float(np.abs(self._rim).max()),
                     float(np.abs(self._cmd).max()),
-                    max((float(np.abs(c).max()) for _, c in self._commands), default=0.0))
+                    rim * max((float(np.abs(q).max()) for _, q in self._commands), default=0.0))
         r = self._max_half_extent + bound * self.params.control_period * 1.01
         return bool(self._X.min() >= r and self._X.max() <= self._width_m - r
                     and self._Y.min() >= r and self._Y.max() <= self._height_m - r)

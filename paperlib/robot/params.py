@@ -5,12 +5,15 @@ scales and noise of :class:`paperlib.robot.VirtualRobot` (and of
 :class:`paperlib.robot.fleet.RobotFleet`); :data:`DEFAULT_PARAMS` is the calibrated
 robot that ``data/`` was made with (see :mod:`paperlib.robot` for the
 calibration). :func:`quantise_command` is the radio link's rounding of a
-command to the robot's integer levels.
+command to the robot's integer levels. :func:`schedule_changes` checks a
+schedule of changes of the build during a run (``VirtualRobot(changes=...)``).
 """
 
 from __future__ import annotations
 
 import math
+import numbers
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields, replace
 from typing import TYPE_CHECKING, Any
 
@@ -19,11 +22,12 @@ import numpy as np
 from .. import paper
 
 if TYPE_CHECKING:
-    from collections.abc import Mapping
+    from collections.abc import Sequence
 
     from numpy.typing import ArrayLike
 
-__all__ = ["DEFAULT_PARAMS", "RobotParams", "quantise_command", "wrap_angle"]
+__all__ = ["DEFAULT_PARAMS", "FIXED_IN_RUN", "RobotParams", "quantise_command",
+           "schedule_changes", "wrap_angle"]
 
 
 @dataclass(frozen=True)
@@ -294,6 +298,89 @@ class RobotParams:
 
 #: The calibrated robot (see the module docstring).
 DEFAULT_PARAMS = RobotParams()
+
+
+#: :class:`RobotParams` fields a schedule of changes may not touch: they fix the
+#: time grid, the frames and commands already on their way, and the command range.
+FIXED_IN_RUN = ("integration_step", "control_period", "frame_rate", "frame_phase",
+                "camera_latency", "network_latency", "transmitter_latency",
+                "command_min", "command_max")
+
+
+def schedule_changes(changes: Sequence[tuple[float, Mapping[str, Any]]] | None,
+                     params: RobotParams
+                     ) -> tuple[tuple[int, float, dict[str, Any], RobotParams], ...]:
+    """Check a schedule of build changes and turn it into the builds in force from each sample.
+
+    Parameters
+    ----------
+    changes : sequence of (float, mapping of str to Any), or None
+        ``(time_s, {name: value})`` pairs: from the first control sample at or
+        after ``time_s`` [s] (measured from sample 0), the :class:`RobotParams`
+        fields ``name`` take ``value`` (in the units of the field's docstring).
+        Any order; changes at the same time are applied in the order given.
+        None or empty: no change.
+    params : RobotParams
+        The build at the start of the run.
+
+    Returns
+    -------
+    tuple of (int, float, dict, RobotParams)
+        Sorted by time: the control sample the change takes effect at
+        (``ceil(time_s / control_period)``, to 1e-9 of a sample), its time
+        [s], the change ``{name: value}`` and the whole build from then on
+        (every earlier change included).
+
+    Raises
+    ------
+    ValueError
+        When an entry is not a ``(time, dict)`` pair, a time is not a finite
+        number >= 0, a name is not a :class:`RobotParams` field or is in
+        :data:`FIXED_IN_RUN`, or a value is refused by :class:`RobotParams`.
+        A time after the end of a run can only be found by
+        :meth:`paperlib.robot.VirtualRobot.run`, which raises then.
+    """
+    if changes is None:
+        return ()
+    if isinstance(changes, Mapping | str) or not hasattr(changes, "__iter__"):
+        raise ValueError(f"changes must be a sequence of (time_s, {{name: value}}) pairs, "
+                         f"got {changes!r}; e.g. [(20.0, {{'servo_gain_left': 0.7}})].")
+    valid = [f.name for f in fields(RobotParams) if f.name not in FIXED_IN_RUN]
+    entries = []
+    for i, item in enumerate(changes):
+        try:
+            time_s, change = item
+        except (TypeError, ValueError):
+            raise ValueError(f"changes[{i}] must be a pair (time_s, {{name: value}}), "
+                             f"got {item!r}.") from None
+        if isinstance(time_s, bool) or not isinstance(time_s, numbers.Real) \
+                or not math.isfinite(time_s) or time_s < 0:
+            raise ValueError(f"changes[{i}]: the time must be a finite number of seconds >= 0 "
+                             f"from the start of the run, got {time_s!r}.")
+        if not isinstance(change, Mapping) or not change:
+            raise ValueError(f"changes[{i}] at t = {time_s} s: give a non-empty dict "
+                             f"{{name: value}} of RobotParams fields, got {change!r}.")
+        for name in change:
+            if name in FIXED_IN_RUN:
+                raise ValueError(
+                    f"changes[{i}] at t = {time_s} s: {name!r} fixes the time grid or the "
+                    f"command range and cannot change during a run; build another robot with "
+                    f"params.with_changes({name}=...) instead. Fields that can change: {valid}.")
+            if name not in valid:
+                raise ValueError(f"changes[{i}] at t = {time_s} s: unknown parameter {name!r}; "
+                                 f"valid names are {valid}.")
+        entries.append((float(time_s), i, dict(change)))
+    entries.sort(key=lambda entry: entry[:2])
+    schedule = []
+    current = params
+    for time_s, i, change in entries:
+        try:
+            current = current.with_changes(**change)
+        except ValueError as error:
+            raise ValueError(f"changes[{i}] at t = {time_s} s: {error}") from None
+        sample = math.ceil(round(time_s / params.control_period, 9))
+        schedule.append((sample, time_s, change, current))
+    return tuple(schedule)
 
 
 def wrap_angle(angle: float | np.ndarray) -> float | np.ndarray:

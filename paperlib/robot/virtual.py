@@ -56,6 +56,19 @@ a noise-free record, or the prediction-error method on the shipped data);
 extended least squares lands at 0.55 (its own bias, which stays with a
 perfect camera) and plain least squares at 0.47 (biased by the camera noise);
 see ``ERRATA.md`` and notebooks 03-04.
+
+Changes during a run. ``VirtualRobot(..., changes=[(time_s, {name: value}), ...])``
+changes build parameters mid-run (a servo wearing out, a wheel picking up
+dirt): each change is applied at the first control sample at or after
+``time_s`` (sample ``ceil(time_s / control_period)``, times measured from the
+sample 0 of :meth:`VirtualRobot.reset`), before that sample's command is
+sent, and it acts at the robot at once (no link delay: a servo's gain is the
+servo's, so a command already on its way is converted by the new gain when it
+arrives). Every :class:`RobotParams` field may change except those in
+:data:`paperlib.robot.params.FIXED_IN_RUN` (the time grid, the latencies and the command range).
+:meth:`VirtualRobot.reset` (and so :meth:`VirtualRobot.run`) restarts the
+schedule from the robot's original build. Without a schedule the robot is
+exactly the robot without one (the shipped ``data/`` are unchanged).
 """
 
 from __future__ import annotations
@@ -68,10 +81,11 @@ import numpy as np
 import pandas as pd
 
 from ..datasets.schema import COLUMNS
-from .params import DEFAULT_PARAMS, RobotParams, quantise_command, wrap_angle
+from .params import DEFAULT_PARAMS, RobotParams, quantise_command, schedule_changes, wrap_angle
 
 if TYPE_CHECKING:
-    from collections.abc import Mapping
+    from collections.abc import Mapping, Sequence
+    from typing import Any
 
     from numpy.typing import ArrayLike
 
@@ -79,7 +93,6 @@ __all__ = ["POSE", "VirtualRobot", "step_constants"]
 
 #: Index of the measurement returned by :meth:`VirtualRobot.reset` and :meth:`VirtualRobot.step`.
 POSE = ("x", "y", "theta")
-
 
 def step_constants(p: RobotParams) -> dict[str, float | int]:
     """The time grid and the exact per-step decay factors a simulator of ``p`` steps with.
@@ -142,9 +155,22 @@ class VirtualRobot:
     seed : int
         Seed of the camera noise (position and heading). The same seed gives
         bit-identical measurements.
+    changes : sequence of (float, mapping of str to Any), optional
+        Scheduled changes of the build: ``(time_s, {name: value})`` pairs, each
+        applied at the first control sample at or after ``time_s`` [s] (see the
+        module docstring and :func:`schedule_changes`), e.g.
+        ``[(20.0, {"servo_gain_left": 0.7 * DEFAULT_PARAMS.servo_gain_left})]``
+        for the left servo's gain falling by 30 % at 20 s. None or empty: the
+        build never changes. A bad name, time or value raises ValueError here;
+        a time after the end of the run raises in :meth:`run`.
 
     Attributes
     ----------
+    params : RobotParams
+        The build in force now (the original build after :meth:`reset`, then
+        changed by the schedule).
+    changes : tuple of (float, dict)
+        The schedule, ``(time_s [s], {name: value})``, sorted by time.
     dt : float
         Control period [s].
     collisions : int
@@ -160,12 +186,16 @@ class VirtualRobot:
     >>> data = robot.run([10] * 100, [10] * 100)
     """
 
-    def __init__(self, params: RobotParams | None = None, seed: int = 0) -> None:
+    def __init__(self, params: RobotParams | None = None, seed: int = 0, *,
+                 changes: Sequence[tuple[float, Mapping[str, Any]]] | None = None) -> None:
         if params is None:
             params = DEFAULT_PARAMS
         if not isinstance(params, RobotParams):
             raise ValueError(f"params must be a RobotParams, got {type(params).__name__}; "
                              "build one with RobotParams(...) or DEFAULT_PARAMS.with_changes().")
+        self._schedule = schedule_changes(changes, params)
+        self.changes = tuple((time_s, change) for _, time_s, change, _ in self._schedule)
+        self._base_params = params
         self.params = params
         self.seed = seed
         self.dt = params.control_period
@@ -174,9 +204,33 @@ class VirtualRobot:
 
     # -- set-up ---------------------------------------------------------------------------
     def _prepare(self):
-        """Time grid and exact per-step decay factors (constant for given params)."""
+        """Time grid and exact per-step decay factors of ``self.params``.
+
+        Everything the simulation caches from the build: called at construction
+        and again whenever a scheduled change (or :meth:`reset`) replaces the build.
+        """
         for name, value in step_constants(self.params).items():
             setattr(self, f"_{name}", value)
+
+    def _apply_changes(self):
+        """Put in force every scheduled change due at the current sample ``k``.
+
+        Replaces the build, recomputes the cached constants (:meth:`_prepare`)
+        and converts the commands the servos hold now with the new build.
+        """
+        while self._next_change < len(self._schedule) \
+                and self._schedule[self._next_change][0] <= self.k:
+            self.params = self._schedule[self._next_change][3]
+            self._next_change += 1
+        self._prepare()
+        self._set_command()
+
+    def _set_command(self):
+        """Servo set-points [m/s] of the quantised commands the servos hold now."""
+        p = self.params
+        rim = self._rim_per_unit
+        self._cmd_R = rim * p.servo_gain_right * self._q_R
+        self._cmd_L = rim * p.servo_gain_left * self._q_L
 
     # -- public interface -----------------------------------------------------------------
     def reset(self, initial: Mapping[str, float] | None = None,
@@ -197,6 +251,10 @@ class VirtualRobot:
             The measurement at sample 0, index ``[x, y, theta]``: a frame of the
             robot at rest (the camera was already running before t = 0).
         """
+        if self.params is not self._base_params:       # a schedule changed the build
+            self.params = self._base_params
+            self._prepare()
+        self._next_change = 0
         p = self.params
         start = {"x": p.field_width_px / 2, "y": p.field_height_px / 2, "theta": 0.0}
         if initial is not None:
@@ -226,9 +284,11 @@ class VirtualRobot:
         self.k = 0
         self.collisions = 0
         self._contact = [False, False, False, False]   # left, right, top, bottom walls
-        # commands on their way to the robot: (arrival tick, right rim, left rim) [m/s]
+        # commands on their way to the robot: (arrival tick, right, left) [command units]
         self._commands = deque()
-        self._cmd_R = 0.0
+        self._q_R = 0.0          # commands the servos hold now [command units]
+        self._q_L = 0.0
+        self._cmd_R = 0.0        # their servo set-point rim speeds [m/s]
         self._cmd_L = 0.0
         self._torque = 0.0
         # frames on their way to the host: (arrival tick, x, y, theta)
@@ -311,6 +371,12 @@ class VirtualRobot:
             Columns ``t, u1, u2, x, y, theta``, n rows; row k holds the time
             ``k * dt`` [s], the (quantised, saturated) commands sent at sample k
             and the measurement at sample k, so ``x_k`` responds to ``u_{k-d}``.
+
+        Raises
+        ------
+        ValueError
+            For bad commands, and when a scheduled change falls after sample
+            ``n - 2`` (it could not act on the record).
         """
         u1 = np.asarray(u1, dtype=float)
         u2 = np.asarray(u2, dtype=float)
@@ -319,9 +385,16 @@ class VirtualRobot:
                              f"got shapes {u1.shape} and {u2.shape}.")
         if not (np.isfinite(u1).all() and np.isfinite(u2).all()):
             raise ValueError("u1 and u2 contain NaN or inf; give finite commands.")
-        u1 = quantise_command(u1, self.params)
-        u2 = quantise_command(u2, self.params)
         n = len(u1)
+        late = [time_s for sample, time_s, _, _ in self._schedule if sample > n - 2]
+        if late:
+            raise ValueError(
+                f"a change is scheduled at t = {late[0]} s, but this run of {n} samples lasts "
+                f"{(n - 1) * self.dt:.6g} s and a change must take effect by its last step "
+                f"(t <= {max(n - 2, 0) * self.dt:.6g} s); schedule it earlier or give longer "
+                "commands.")
+        u1 = quantise_command(u1, self._base_params)
+        u2 = quantise_command(u2, self._base_params)
         pose = np.empty((n, 3))
         pose[0] = self.reset(initial, seed).to_numpy()
         for k in range(n - 1):
@@ -359,17 +432,20 @@ class VirtualRobot:
         if not (math.isfinite(u1) and math.isfinite(u2) and math.isfinite(torque)):
             raise ValueError(f"commands and torque must be finite, got u1={u1}, u2={u2}, "
                              f"torque={torque}.")
+        if self._next_change < len(self._schedule) \
+                and self._schedule[self._next_change][0] <= self.k:
+            self._apply_changes()
         p = self.params
         q1 = min(max(float(round(u1)), p.command_min), p.command_max)   # half to even
         q2 = min(max(float(round(u2)), p.command_min), p.command_max)
-        rim = self._rim_per_unit
-        self._commands.append((self._tick + self._link_ticks,
-                               rim * p.servo_gain_right * q1, rim * p.servo_gain_left * q2))
+        self._commands.append((self._tick + self._link_ticks, q1, q2))
         self._torque = torque
         end = self._tick + self._period_ticks
         while self._tick < end:
-            while self._commands and self._commands[0][0] <= self._tick:
-                _, self._cmd_R, self._cmd_L = self._commands.popleft()
+            if self._commands and self._commands[0][0] <= self._tick:
+                while self._commands and self._commands[0][0] <= self._tick:
+                    _, self._q_R, self._q_L = self._commands.popleft()
+                self._set_command()
             self._integrate()
             self._tick += 1
             if self._tick == self._next_frame:
