@@ -133,6 +133,7 @@ data: venv
 benchmarks: venv
 	$(BIN)/python -m pip install --quiet --no-deps -r benchmarks/requirements.txt
 	$(BIN)/python benchmarks/bench_identify.py
+	$(BIN)/python benchmarks/bench_rls.py
 	$(BIN)/python benchmarks/bench_whatif.py
 	$(BIN)/python benchmarks/bench_robot.py
 	$(BIN)/python benchmarks/bench_fleet.py

@@ -15,6 +15,8 @@ The order of the paper's section 3:
 4. :func:`fit_iv` (instrumental variables) and :func:`fit_pem` (the
    prediction-error method, ARMAX or output error) estimate the same
    structure without the bias that measurement noise gives least squares;
+   :func:`fit_rls` and :func:`fit_rels` are the recursive forms of LS and
+   ELS (forgetting, a wind-up remedy; module ``recursive``);
    :func:`spr_margin` is the convergence condition of ELS
    (:func:`spr_margin_history`: at every iteration).
 5. :func:`fit_metrics`, :func:`validate`, :func:`residual_correlations` and
@@ -38,6 +40,7 @@ from .delay import delay_samples, estimate_delay
 from .iv import fit_iv, iv_instruments
 from .least_squares import COND_LIMIT, NOISE_TOL, fit_els, fit_ls, spr_margin, spr_margin_history
 from .pem import NOISE_MODELS, fit_pem, reflect_into_unit_circle
+from .recursive import RecursiveFit, fit_rels, fit_rls
 from .regressors import arx_regressors, line_regressors
 from .sampling import SamplingTimeCheck, sampling_time_check
 from .selection import (
@@ -70,6 +73,7 @@ __all__ = [
     "NA",
     "NOISE_MODELS",
     "NOISE_TOL",
+    "RecursiveFit",
     "ResidualCorrelations",
     "SamplingTimeCheck",
     "arx_line_predict",
@@ -83,6 +87,8 @@ __all__ = [
     "fit_ls",
     "fit_metrics",
     "fit_pem",
+    "fit_rels",
+    "fit_rls",
     "information_criteria",
     "noise_parameters",
     "iv_instruments",
