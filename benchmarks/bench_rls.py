@@ -22,24 +22,25 @@ Run: ``.venv/bin/python benchmarks/bench_rls.py``. padasip is optional
 """
 
 import importlib.metadata
-import time
+import sys
+from pathlib import Path
 
 import numpy as np
 
-from paperlib.datasets import load
-from paperlib.identify import fit_ls, fit_rls, line_regressors
-from paperlib.identify.recursive import rls_recursion
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import bench_identify  # noqa: E402  (its timer, one in the benchmarks)
+
+from paperlib.datasets import load  # noqa: E402
+from paperlib.identify import fit_ls, fit_rls, line_regressors  # noqa: E402
+from paperlib.identify.recursive import rls_recursion  # noqa: E402
 
 REPEATS = 7
 
 
 def best_time(function, repeats=REPEATS):
-    best, result = np.inf, None
-    for _ in range(repeats):
-        start = time.perf_counter()
-        result = function()
-        best = min(best, time.perf_counter() - start)
-    return best, result
+    """Best of ``repeats`` calls [s] and the last result (``bench_identify.best_time``)."""
+    return bench_identify.best_time(function, repeats)
 
 
 def kernel_inputs(n_lines, n):

@@ -30,7 +30,7 @@ import os
 import sys
 import time
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from typing import Any
 
 __all__ = ["MEMORY_BUDGET", "PARALLEL_AFTER_S", "PROGRESS_AFTER_S", "available_cores",
@@ -467,7 +467,7 @@ def run_chunks(func: Callable[..., Any], chunks: Iterable[tuple], n_chunks: int,
                 break
             pending[pool.submit(func, *nxt[1])] = nxt[0]
         while pending:
-            done = next(iter(_wait_first(pending)))
+            done = next(iter(wait(pending, return_when=FIRST_COMPLETED)[0]))
             index = pending.pop(done)
             results[index] = done.result()
             bar.update(steps[index])
@@ -475,11 +475,3 @@ def run_chunks(func: Callable[..., Any], chunks: Iterable[tuple], n_chunks: int,
             if nxt is not None:
                 pending[pool.submit(func, *nxt[1])] = nxt[0]
     return results
-
-
-def _wait_first(pending):
-    """The futures of ``pending`` that are done, after waiting for the first."""
-    from concurrent.futures import FIRST_COMPLETED, wait
-
-    done, _ = wait(pending, return_when=FIRST_COMPLETED)
-    return done

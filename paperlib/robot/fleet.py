@@ -35,7 +35,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .params import DEFAULT_PARAMS, RobotParams, schedule_changes, wrap_angle
+from .params import DEFAULT_PARAMS, RobotParams, due_build, schedule_changes, wrap_angle
 from .virtual import step_constants
 
 if TYPE_CHECKING:
@@ -146,12 +146,9 @@ class RobotFleet:
         self._damping_full = np.broadcast_to(self._damping, full).copy()
         self._one_minus_decay_full = np.broadcast_to(self._one_minus_decay, full).copy()
 
-    def _apply_changes(self):
-        """Put in force the scheduled changes due at sample ``k``; refresh what is cached."""
-        while self._next_change < len(self._schedule) \
-                and self._schedule[self._next_change][0] <= self.k:
-            self.params = self._schedule[self._next_change][3]
-            self._next_change += 1
+    def _apply_changes(self, build):
+        """Put ``build`` in force (a scheduled change due now); refresh what is cached."""
+        self.params = build
         self._prepare()
         self._set_command()
 
@@ -251,9 +248,9 @@ class RobotFleet:
             Shape ``(n, 3)``: ``x, y`` [px, whole pixels] and ``theta`` [rad,
             unwrapped] as the vision system delivers them at the next sample.
         """
-        if self._next_change < len(self._schedule) \
-                and self._schedule[self._next_change][0] <= self.k:
-            self._apply_changes()
+        build, self._next_change = due_build(self._schedule, self._next_change, self.k)
+        if build is not None:
+            self._apply_changes(build)
         p = self.params
         u1 = np.broadcast_to(np.asarray(u1, dtype=float), (self.n,))
         u2 = np.broadcast_to(np.asarray(u2, dtype=float), (self.n,))

@@ -26,7 +26,7 @@ if TYPE_CHECKING:
 
     from numpy.typing import ArrayLike
 
-__all__ = ["DEFAULT_PARAMS", "FIXED_IN_RUN", "RobotParams", "quantise_command",
+__all__ = ["DEFAULT_PARAMS", "FIXED_IN_RUN", "RobotParams", "due_build", "quantise_command",
            "schedule_changes", "wrap_angle"]
 
 
@@ -419,3 +419,29 @@ def quantise_command(u: ArrayLike,
     """
     q = np.clip(np.rint(np.asarray(u, dtype=float)), params.command_min, params.command_max)
     return float(q) if q.ndim == 0 else q
+
+
+def due_build(schedule: tuple, start: int, k: int) -> tuple[RobotParams | None, int]:
+    """The build a schedule puts in force at control sample ``k``, if a change is due.
+
+    Parameters
+    ----------
+    schedule : tuple
+        The sorted schedule of :func:`schedule_changes`.
+    start : int
+        Index of the first change not yet applied.
+    k : int
+        The control sample now.
+
+    Returns
+    -------
+    build : RobotParams or None
+        The build from the last change due at ``k`` (each entry carries the whole
+        build, every earlier change included); None when no change is due.
+    start : int
+        Index of the first change still to come.
+    """
+    due = start
+    while due < len(schedule) and schedule[due][0] <= k:
+        due += 1
+    return (schedule[due - 1][3] if due > start else None), due

@@ -81,7 +81,14 @@ import numpy as np
 import pandas as pd
 
 from ..datasets.schema import COLUMNS
-from .params import DEFAULT_PARAMS, RobotParams, quantise_command, schedule_changes, wrap_angle
+from .params import (
+    DEFAULT_PARAMS,
+    RobotParams,
+    due_build,
+    quantise_command,
+    schedule_changes,
+    wrap_angle,
+)
 
 if TYPE_CHECKING:
     from collections.abc import Mapping, Sequence
@@ -212,16 +219,13 @@ class VirtualRobot:
         for name, value in step_constants(self.params).items():
             setattr(self, f"_{name}", value)
 
-    def _apply_changes(self):
-        """Put in force every scheduled change due at the current sample ``k``.
+    def _apply_changes(self, build):
+        """Put ``build`` in force (a scheduled change due now, :func:`due_build`).
 
         Replaces the build, recomputes the cached constants (:meth:`_prepare`)
         and converts the commands the servos hold now with the new build.
         """
-        while self._next_change < len(self._schedule) \
-                and self._schedule[self._next_change][0] <= self.k:
-            self.params = self._schedule[self._next_change][3]
-            self._next_change += 1
+        self.params = build
         self._prepare()
         self._set_command()
 
@@ -432,9 +436,9 @@ class VirtualRobot:
         if not (math.isfinite(u1) and math.isfinite(u2) and math.isfinite(torque)):
             raise ValueError(f"commands and torque must be finite, got u1={u1}, u2={u2}, "
                              f"torque={torque}.")
-        if self._next_change < len(self._schedule) \
-                and self._schedule[self._next_change][0] <= self.k:
-            self._apply_changes()
+        build, self._next_change = due_build(self._schedule, self._next_change, self.k)
+        if build is not None:
+            self._apply_changes(build)
         p = self.params
         q1 = min(max(float(round(u1)), p.command_min), p.command_max)   # half to even
         q2 = min(max(float(round(u2)), p.command_min), p.command_max)
