@@ -1,4 +1,4 @@
-"""Signals: PRBS (a maximum-length sequence), steps, scripted manoeuvres, the
+"""Signals: PRBS (a maximum-length sequence), steps, set-point staircases, scripted manoeuvres, the
 autocorrelation and power spectrum of an input, and a counter-based Gaussian noise
 generator for batches of closed loops."""
 
@@ -17,7 +17,7 @@ if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
 __all__ = ["InputSpectrum", "gaussian_noise", "input_spectrum", "noise_keys", "noise_pair",
-           "piecewise", "prbs", "step"]
+           "piecewise", "prbs", "staircase", "step"]
 
 
 def prbs(n: int, amplitude: float, hold: int = 1, seed: int = 0) -> np.ndarray:
@@ -177,6 +177,52 @@ def piecewise(segments: Sequence[tuple[float, float, float]],
     u1 = np.repeat([float(s[1]) for s in segments], counts)
     u2 = np.repeat([float(s[2]) for s in segments], counts)
     return u1, u2
+
+
+def staircase(times: Sequence[float], levels: Sequence[float], n: int, dt: float,
+              start: float = 0.0) -> np.ndarray:
+    """A set-point that takes ``levels[i]`` from ``times[i]`` on (steps, square waves).
+
+    Parameters
+    ----------
+    times : sequence of float
+        Times of the steps [s], increasing.
+    levels : sequence of float
+        The value from each time on [the signal's units, e.g. rad].
+    n : int
+        Number of samples.
+    dt : float
+        Sampling time [s].
+    start : float
+        The value before the first time.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n,)``: sample ``k`` (time ``k dt``) holds the level of the last time
+        ``<= k dt``.
+
+    Examples
+    --------
+    A square wave between 0 and 1 rad, 5 s at each level, 40 s at 27 ms:
+
+    >>> r = staircase(range(5, 40, 5), [1.0, 0.0, 1.0, 0.0, 1.0, 0.0, 1.0], 1481, 0.027)
+    """
+    times = np.asarray(times, dtype=float)
+    levels = np.asarray(levels, dtype=float)
+    if times.ndim != 1 or times.shape != levels.shape:
+        raise ValueError(f"times and levels must be 1-D and of one length, got shapes "
+                         f"{times.shape} and {levels.shape}.")
+    if not (np.isfinite(times).all() and np.isfinite(levels).all() and np.isfinite(start)):
+        raise ValueError("times, levels and start must be finite.")
+    if (np.diff(times) <= 0).any():
+        raise ValueError("times must increase.")
+    if not (np.isfinite(dt) and dt > 0) or isinstance(n, bool) or int(n) != n or n < 1:
+        raise ValueError(f"need n >= 1 samples and dt > 0 s, got n={n!r}, dt={dt!r}.")
+    t = np.arange(int(n)) * float(dt)
+    # a step at a sample time counts from that sample (the tolerance absorbs k dt rounding)
+    which = np.searchsorted(times, t + 1e-9 * float(dt), side="right")
+    return np.concatenate([[float(start)], levels])[which]
 
 
 # ----------------------------------------------------------------- counter-based noise

@@ -24,7 +24,7 @@ def _source(cell):
 def test_the_notebooks_are_numbered_in_teaching_order():
     names = [p.name[:2] for p in NOTEBOOKS]
     assert names == ["01", "02", "03", "04", "05", "06", "07", "08", "09", "10",
-                     "11", "12"]
+                     "11", "12", "13"]
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)

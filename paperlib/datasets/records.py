@@ -47,7 +47,7 @@ from .schema import COLUMNS, DataError, validate_data
 
 if TYPE_CHECKING:
     import os
-    from collections.abc import Sequence
+    from collections.abc import Mapping, Sequence
 
 __all__ = ["DESCRIPTIONS", "FORMATS", "GENERATORS", "NAMES", "PRBS_AMPLITUDE", "PRBS_HOLD",
            "PRBS_SAMPLES", "UNITS", "WAYPOINTS", "DatasetNotFoundError", "check", "generate",
@@ -113,7 +113,9 @@ def step_response(params: RobotParams | None = None, seed: int = 3, amplitude: f
 def prbs_identification(params: RobotParams | None = None, seed: int = 1,
                         n: int = PRBS_SAMPLES, amplitude: float = PRBS_AMPLITUDE,
                         hold: int = PRBS_HOLD,
-                        initial: tuple[float, float, float] | None = None) -> pd.DataFrame:
+                        initial: tuple[float, float, float] | None = None, *,
+                        changes: Sequence[tuple[float, Mapping[str, Any]]] | None = None
+                        ) -> pd.DataFrame:
     """A PRBS on both wheels, like Fig. 5, for fitting eq. (4).
 
     The two inputs are not independent: :func:`paperlib.signals.prbs` gives
@@ -137,6 +139,9 @@ def prbs_identification(params: RobotParams | None = None, seed: int = 1,
     initial : tuple of float, optional
         Initial ``x, y`` [px], ``theta`` [rad]; the middle of the field, heading 0,
         when omitted.
+    changes : sequence of (float, mapping), optional
+        Scheduled changes of the robot's build during the record
+        (:class:`paperlib.robot.VirtualRobot`'s ``changes``); none for the shipped record.
 
     Returns
     -------
@@ -146,7 +151,7 @@ def prbs_identification(params: RobotParams | None = None, seed: int = 1,
     """
     u1 = prbs(n, amplitude, hold=hold, seed=seed)
     u2 = prbs(n, amplitude, hold=hold, seed=seed + 100)
-    robot = _robot(params, seed)
+    robot = _robot(params, seed, changes)
     return _with_collisions(robot.run(u1, u2, initial=_pose(initial)), robot)
 
 
@@ -228,8 +233,9 @@ DESCRIPTIONS = {
 }
 
 
-def _robot(params, seed):
-    return VirtualRobot(DEFAULT_PARAMS if params is None else params, seed=seed)
+def _robot(params, seed, changes=None):
+    return VirtualRobot(DEFAULT_PARAMS if params is None else params, seed=seed,
+                        changes=changes)
 
 
 def _with_collisions(data, robot):
@@ -302,7 +308,7 @@ def generate(name: str,
     csv = to_csv_bytes(data)
     defaults = {key: parameter.default
                 for key, parameter in inspect.signature(function).parameters.items()
-                if key != "params"}
+                if key not in ("params", "changes")}   # the shipped records change nothing
     meta = {
         "name": name,
         "description": DESCRIPTIONS[name],

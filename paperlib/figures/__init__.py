@@ -35,6 +35,7 @@ from .identification import (
     plot_residual_tests,
     plot_sampling_time,
 )
+from .online import plot_adaptive_loops, plot_gain_tracking
 from .position import plot_paths, plot_swap, plot_sweep
 from .prediction import fig8, fig9, plot_prediction_error
 from .records import plot_field_view, plot_record_panels
@@ -71,9 +72,11 @@ __all__ = [
     "plot_critical_gain_curve",
     "plot_dead_time_zoom",
     "plot_delay_mismatch",
+    "plot_adaptive_loops",
     "plot_els_convergence",
     "plot_estimator_bias",
     "plot_field_view",
+    "plot_gain_tracking",
     "plot_free_run_comparison",
     "plot_heading_step_filmstrip",
     "plot_manoeuvre",

@@ -36,6 +36,8 @@ SCHEME_STYLE: dict[str, dict[str, str]] = {
               "short": "PI + Smith"},
     "observer": {"marker": "D", "color": "C1", "legend": "PI + observer predictor",
                  "short": "PI + observer"},
+    "adaptive": {"marker": "v", "color": "C4", "legend": "PI + adaptive predictor",
+                 "short": "PI + adaptive"},
 }
 
 

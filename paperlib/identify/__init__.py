@@ -17,6 +17,9 @@ The order of the paper's section 3:
    structure without the bias that measurement noise gives least squares;
    :func:`fit_rls` and :func:`fit_rels` are the recursive forms of LS and
    ELS (forgetting, a wind-up remedy; module ``recursive``);
+   :func:`fit_channel` fits the theta line in the loop's one signal ``u``,
+   what closed-loop data can identify (module ``channel``, with
+   :func:`channel_row` and :func:`applied_signal`);
    :func:`spr_margin` is the convergence condition of ELS
    (:func:`spr_margin_history`: at every iteration).
 5. :func:`fit_metrics`, :func:`validate`, :func:`residual_correlations` and
@@ -29,12 +32,14 @@ The order of the paper's section 3:
 6. :func:`delay_scan` and :func:`structure_scan` choose the delay and the
    structure by information criteria and validation error.
 
-One file per estimator family: ``least_squares`` (LS, ELS), ``iv``, ``pem``;
+One file per estimator family: ``least_squares`` (LS, ELS), ``iv``, ``pem``,
+``recursive``, ``channel``;
 ``regressors``, ``delay``, ``sampling``, ``validation``, ``selection``;
 ``common`` holds the helpers they share. Defaults such as the delay come from
 :mod:`paperlib.paper`.
 """
 
+from .channel import applied_signal, channel_row, fit_channel
 from .common import INPUT_FACTOR, NA
 from .delay import delay_samples, estimate_delay
 from .iv import fit_iv, iv_instruments
@@ -76,12 +81,15 @@ __all__ = [
     "RecursiveFit",
     "ResidualCorrelations",
     "SamplingTimeCheck",
+    "applied_signal",
     "arx_line_predict",
     "arx_regressors",
+    "channel_row",
     "delay_samples",
     "delay_scan",
     "estimate_delay",
     "fit_arx_line",
+    "fit_channel",
     "fit_els",
     "fit_iv",
     "fit_ls",

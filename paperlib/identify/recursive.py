@@ -51,8 +51,8 @@ PRIOR_SCALE = 1e8
 TRACE_FACTOR = 10.0
 WINDUP_REMEDIES = (None, "constant_trace")
 
-__all__ = ["PRIOR_SCALE", "TRACE_FACTOR", "WINDUP_REMEDIES", "RecursiveFit", "fit_rels",
-           "fit_rls", "rls_recursion"]
+__all__ = ["PRIOR_SCALE", "TRACE_FACTOR", "WINDUP_REMEDIES", "RecursiveFit",
+           "check_forgetting", "fit_rels", "fit_rls", "rls_recursion"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -310,7 +310,19 @@ def fit_rels(data: pd.DataFrame | Sequence[pd.DataFrame], delay: int = paper.DEL
                 trace_limit, noise_order, "rels")
 
 
-def _check_forgetting(forgetting: float) -> float:
+def check_forgetting(forgetting: float) -> float:
+    """A forgetting factor as a float, or a clear ValueError.
+
+    Parameters
+    ----------
+    forgetting : float
+        ``lambda`` in ``(0, 1]`` [-].
+
+    Returns
+    -------
+    float
+        ``lambda``.
+    """
     if isinstance(forgetting, bool) or not np.isscalar(forgetting):
         raise ValueError(f"forgetting must be a number in (0, 1], got {forgetting!r}.")
     lam = float(forgetting)
@@ -366,7 +378,7 @@ def _basis_map(p: int) -> np.ndarray:
 
 def _fit(data, delay, forgetting, initial_covariance, initial_estimate, windup, trace_limit,
          q, method):
-    lam = _check_forgetting(forgetting)
+    lam = check_forgetting(forgetting)
     if windup not in WINDUP_REMEDIES:
         raise ValueError(f"windup must be one of {list(WINDUP_REMEDIES)}, got {windup!r}.")
     if trace_limit is not None and not (np.isscalar(trace_limit) and np.isfinite(trace_limit)

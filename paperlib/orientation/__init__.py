@@ -4,6 +4,7 @@ a batch of cases, a fleet of robots), metrics, stability and critical gains, pol
 margins, the root-locus maps of Figs. 6-7, and tuning.
 """
 
+from .adaptive import ADAPTIVE_FORGETTING, GAIN_PRIOR_VARIANCE, AdaptiveGain
 from .cases import (
     CASE_COLUMNS,
     OPTIONAL_COLUMNS,
@@ -78,6 +79,9 @@ from .tuning import (
 )
 
 __all__ = [
+    "ADAPTIVE_FORGETTING",
+    "GAIN_PRIOR_VARIANCE",
+    "AdaptiveGain",
     "CASE_COLUMNS",
     "FleetLoops",
     "LOCUS_POINTS",

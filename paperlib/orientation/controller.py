@@ -311,6 +311,57 @@ class LoopController:
         """
         return _read_only(self._c_window[::-1].T) if self._use_predictor else None
 
+    def set_predictor_model(self, cases: ArrayLike, a1: ArrayLike, a2: ArrayLike,
+                            gain: ArrayLike) -> None:
+        """Give some predictor cases a new theta line (the adaptive predictor, each sample).
+
+        The closed form of :func:`paperlib.prediction.predictor_coefficients` is
+        recomputed for those cases with their delay and horizon; the past inputs
+        and the PI's state are kept.
+
+        Parameters
+        ----------
+        cases : array_like of int
+            Positions of the cases, all of scheme ``"predictor"``.
+        a1, a2 : array_like
+            Their new theta-line coefficients [-], scalar or one per case.
+        gain : array_like
+            Their new channel gain [rad per u].
+        """
+        cases = np.atleast_1d(np.asarray(cases, dtype=int))
+        if cases.size == 0:
+            raise ValueError("set_predictor_model needs at least one case.")
+        if not self._is_pred[cases].all():
+            raise ValueError("set_predictor_model changes the model of predictor cases only; "
+                             f"cases {cases[~self._is_pred[cases]].tolist()} are not.")
+        a1, a2, gain = (np.broadcast_to(np.asarray(v, dtype=float), cases.shape)
+                        for v in (a1, a2, gain))
+        if not (np.isfinite(a1).all() and np.isfinite(a2).all() and np.isfinite(gain).all()):
+            raise ValueError("the predictor's model terms must be finite.")
+        alpha, beta, c = predictor_coefficients(a1, a2, gain, self.delay[cases],
+                                                self.horizon[cases])
+        self.a1[cases], self.a2[cases], self.gain[cases] = a1, a2, gain
+        self._alpha[cases], self._beta[cases] = alpha, beta
+        length = c.shape[1]
+        self._c_window[:, cases] = 0.0
+        self._c_window[self._c_window.shape[0] - length:, cases] = c[:, ::-1].T
+
+    def set_gains(self, cases: ArrayLike, kp: ArrayLike, ki: ArrayLike) -> None:
+        """New PI gains for some cases (the adaptive loop's retuning); the PI state is kept.
+
+        Parameters
+        ----------
+        cases : array_like of int
+            Positions of the cases.
+        kp, ki : array_like
+            Gains [u per rad] and [u per rad per sample], scalar or one per case, finite.
+        """
+        cases = np.atleast_1d(np.asarray(cases, dtype=int))
+        kp, ki = (np.broadcast_to(np.asarray(v, dtype=float), cases.shape) for v in (kp, ki))
+        if not (np.isfinite(kp).all() and np.isfinite(ki).all()):
+            raise ValueError("PI gains must be finite.")
+        self.kp[cases], self.ki[cases] = kp, ki
+
     def reset(self) -> None:
         """Back to rest: no past inputs, zero errors, Smith model at rest."""
         n = self.n_cases

@@ -19,7 +19,9 @@ as stepping a fleet of a few hundred with numpy.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -30,6 +32,7 @@ from ..batches import progress as progress_bar
 from ..model import PAPER_MODEL, RobotModel
 from ..prediction import PROCESS_STD, ThetaObserver, channel_terms, default_horizon
 from ..robot import RobotFleet, RobotParams
+from .adaptive import ADAPTIVE_FORGETTING, GAIN_PRIOR_VARIANCE, AdaptiveGain
 from .controller import LoopController, command_limits_u
 from .runners import first_sample_at, sample_count
 from .schemes import ROBOT_SCHEMES
@@ -53,19 +56,24 @@ class FleetLoops:
         ``delay`` (the controller model's ``Dm`` [samples]) and ``seed``.
     t : numpy.ndarray
         Sample times [s], ``(n,)``.
-    setpoint : float
-        Heading set-point [rad].
+    setpoint : float or numpy.ndarray
+        Heading set-point [rad]: a number, or ``(n,)`` for a set-point profile.
     weights : tuple of float
         ``(w1, w2)`` [command units per u]: ``u1 = w1 u``, ``u2 = w2 u``.
     theta, theta_fed, u, disturbance, x, y, theta_true : numpy.ndarray
         ``(n, N)``: measured heading [rad], what the PI saw [rad], the control
         signal [u], the torque on the robot [N m], measured position [px] and
         the robot's actual heading [rad], as in :func:`paperlib.orientation.runners.closed_loop`.
+    gain_estimate : numpy.ndarray, optional
+        ``(n, N)``: the channel gain the ``"adaptive"`` trials used at each sample
+        [rad per u], NaN for the other trials; None without adaptive trials.
+    gain_variance : numpy.ndarray, optional
+        ``(n, N)``: its ``P_k`` [(rad per u)^2], laid out as ``gain_estimate``.
     """
 
     cases: pd.DataFrame
     t: np.ndarray
-    setpoint: float
+    setpoint: float | np.ndarray
     weights: tuple
     theta: np.ndarray
     theta_fed: np.ndarray
@@ -74,9 +82,37 @@ class FleetLoops:
     x: np.ndarray
     y: np.ndarray
     theta_true: np.ndarray
+    gain_estimate: np.ndarray | None = None
+    gain_variance: np.ndarray | None = None
 
     def __len__(self):
         return len(self.cases)
+
+    def select(self, trials: ArrayLike) -> FleetLoops:
+        """The trials at some positions, as a FleetLoops of their own.
+
+        Parameters
+        ----------
+        trials : array_like of int or bool
+            Positions (rows of ``cases``) or a mask of ``len(self)``.
+
+        Returns
+        -------
+        FleetLoops
+            ``cases`` re-indexed from 0; every ``(n, N)`` array cut to the trials.
+        """
+        idx = np.arange(len(self))[np.asarray(trials)]
+        if idx.size == 0:
+            raise ValueError("select needs at least one trial.")
+
+        def cut(values):
+            return None if values is None else values[:, idx]
+
+        return FleetLoops(self.cases.iloc[idx].reset_index(drop=True), self.t, self.setpoint,
+                          self.weights, cut(self.theta), cut(self.theta_fed), cut(self.u),
+                          cut(self.disturbance), cut(self.x), cut(self.y),
+                          cut(self.theta_true), cut(self.gain_estimate),
+                          cut(self.gain_variance))
 
     def frame(self, i: int) -> pd.DataFrame:
         """Trial ``i`` as the DataFrame :func:`paperlib.orientation.runners.closed_loop` returns.
@@ -90,7 +126,8 @@ class FleetLoops:
         -------
         pandas.DataFrame
             Columns ``t, setpoint, theta, theta_fed, u, u1, u2, disturbance, x,
-            y, theta_true``; ``attrs`` hold ``kp, ki, scheme, horizon, delay``.
+            y, theta_true`` (and ``gain_estimate`` [rad per u] for an ``"adaptive"``
+            trial); ``attrs`` hold ``kp, ki, scheme, horizon, delay``.
         """
         i = int(i)
         if not 0 <= i < len(self):
@@ -99,10 +136,12 @@ class FleetLoops:
         w1, w2 = self.weights
         u = self.u[:, i]
         df = pd.DataFrame(np.column_stack(
-            [self.t, np.full(self.t.size, self.setpoint), self.theta[:, i],
+            [self.t, np.broadcast_to(self.setpoint, self.t.shape), self.theta[:, i],
              self.theta_fed[:, i], u, w1 * u, w2 * u, self.disturbance[:, i], self.x[:, i],
              self.y[:, i], self.theta_true[:, i]]), columns=list(_COLUMNS))
         case = self.cases.iloc[i]
+        if self.gain_estimate is not None and case["scheme"] == "adaptive":
+            df["gain_estimate"] = self.gain_estimate[:, i]
         df.attrs.update(kp=float(case["kp"]), ki=float(case["ki"]), scheme=str(case["scheme"]),
                         horizon=int(case["horizon"]), delay=int(case["delay"]))
         return df
@@ -113,14 +152,15 @@ class FleetLoops:
         Returns
         -------
         pandas.DataFrame
-            ``n_samples * n_cases`` rows, case by case: ``case`` (int), ``t`` [s],
+            ``n_samples * n_cases`` rows, case by case (no ``gain_estimate``):
+            ``case`` (int), ``t`` [s],
             ``setpoint``, ``theta``, ``theta_fed``, ``theta_true`` [rad], ``u`` [u],
             ``u1``, ``u2`` [command units], ``disturbance`` and ``x``, ``y`` [px].
         """
         n, n_cases = self.u.shape
         w1, w2 = self.weights
         table = {"case": np.repeat(np.arange(n_cases), n), "t": np.tile(self.t, n_cases),
-                 "setpoint": float(self.setpoint)}
+                 "setpoint": np.tile(np.broadcast_to(self.setpoint, self.t.shape), n_cases)}
         for name in _COLUMNS[2:]:
             values = {"u1": w1 * self.u, "u2": w2 * self.u}.get(name)
             values = getattr(self, name) if values is None else values
@@ -131,14 +171,19 @@ class FleetLoops:
 def fleet_closed_loop(kp: ArrayLike, ki: ArrayLike, scheme: str | ArrayLike = "none", *,
                       horizon: ArrayLike | None = None, seeds: ArrayLike = 0,
                       params: RobotParams | None = None, model: RobotModel = PAPER_MODEL,
-                      setpoint: float = paper.STEP_SETPOINT_RAD,
+                      setpoint: float | ArrayLike = paper.STEP_SETPOINT_RAD,
                       duration: float = paper.STEP_DURATION_S, disturbance: ArrayLike = 0.0,
                       disturbance_time: ArrayLike | None = None,
                       command_limits: tuple[float, float] | None = (paper.COMMAND_MIN,
                                                                      paper.COMMAND_MAX),
                       measurement_std: float | None = None,
                       process_std: float = PROCESS_STD,
-                      progress: bool | None = None) -> FleetLoops:
+                      progress: bool | None = None,
+                      changes: Sequence[tuple[float, Mapping[str, Any]]] | None = None,
+                      forgetting: float = ADAPTIVE_FORGETTING,
+                      initial_variance: float = GAIN_PRIOR_VARIANCE,
+                      windup: str | None = None, trace_limit: float | None = None,
+                      retune: bool | ArrayLike = True) -> FleetLoops:
     """Orientation loops on the VirtualRobot, ``N`` trials at once on a :class:`RobotFleet`.
 
     Every argument given per trial broadcasts to one size ``N``; trial ``i``
@@ -153,7 +198,10 @@ def fleet_closed_loop(kp: ArrayLike, ki: ArrayLike, scheme: str | ArrayLike = "n
     kp, ki : float or array_like
         PI gains [u per rad] and [u per rad per sample], per trial.
     scheme : str or array_like of str
-        ``"none"``, ``"predictor"``, ``"smith"`` or ``"observer"``, per trial.
+        ``"none"``, ``"predictor"``, ``"smith"``, ``"observer"`` or ``"adaptive"``
+        (the predictor with its channel gain re-estimated online by an
+        :class:`~paperlib.orientation.adaptive.AdaptiveGain`, and with ``retune`` the PI
+        gains scaled by ``g0 / g_k``), per trial.
     horizon : array_like, optional
         Steps compensated per trial [samples] (NaN or None: ``Dm - 1``; ignored
         for ``"none"``): ``0..Dm`` for the predictor and the observer,
@@ -164,8 +212,9 @@ def fleet_closed_loop(kp: ArrayLike, ki: ArrayLike, scheme: str | ArrayLike = "n
         The robot of every trial (default ``DEFAULT_PARAMS``).
     model : RobotModel
         The controller's model (eq. 5 by default); its delay is ``Dm``.
-    setpoint : float
-        Heading set-point from sample 0 on [rad].
+    setpoint : float or array_like
+        Heading set-point from sample 0 on [rad], or one per sample (shape ``(n,)``,
+        e.g. :func:`paperlib.signals.staircase`).
     duration : float
         Run length [s]; ``round(duration / dt)`` samples.
     disturbance : float or array_like
@@ -183,6 +232,19 @@ def fleet_closed_loop(kp: ArrayLike, ki: ArrayLike, scheme: str | ArrayLike = "n
         Show a progress bar over the samples; default: when the first samples
         promise more than a few seconds and ``PAPERLIB_PROGRESS`` is not ``0``
         (:func:`paperlib.batches.progress`).
+    changes : sequence of (float, mapping), optional
+        Scheduled changes of every robot's build (``RobotFleet(..., changes=)``,
+        e.g. ``[(20.0, {"servo_speed_per_unit": 0.6 * v})]``).
+    forgetting, initial_variance, windup, trace_limit
+        The estimator of the ``"adaptive"`` trials
+        (:class:`~paperlib.orientation.adaptive.AdaptiveGain`): forgetting factor [-],
+        prior variance [(rad per u)^2], wind-up remedy (None or ``"constant_trace"``)
+        and its bound. It regresses on the commands as the robot received them
+        (whole units within the robot's own command range, whatever ``command_limits``).
+    retune : bool or array_like of bool
+        ``"adaptive"`` trials (one for all or one per trial): scale ``Kp`` and
+        ``Ki`` by ``g0 / g_k`` (certainty equivalence: the loop gain ``Kp g`` stays
+        at its design value); False adapts the predictor alone.
 
     Returns
     -------
@@ -209,13 +271,23 @@ def fleet_closed_loop(kp: ArrayLike, ki: ArrayLike, scheme: str | ArrayLike = "n
     bad = sorted({str(s) for s in scheme} - set(ROBOT_SCHEMES))
     if bad:
         raise ValueError(f"unknown scheme(s) {bad}; use some of {list(ROBOT_SCHEMES)}.")
-    if not np.isfinite(np.r_[kp, ki, setpoint, disturbance]).all():
-        raise ValueError("kp, ki, setpoint and the disturbances must be finite.")
+    if not np.isfinite(np.r_[kp, ki, disturbance]).all():
+        raise ValueError("kp, ki and the disturbances must be finite.")
     if (seeds != np.round(seeds)).any():
         raise ValueError(f"seeds must be whole numbers, got {seeds!r}.")
-    fleet = RobotFleet(n_trials, params, seeds=seeds.astype(int).tolist())
+    flags = np.asarray(retune)
+    if flags.dtype != bool:
+        raise ValueError(f"retune must be True or False (one or one per trial), got "
+                         f"{retune!r}.")
+    try:
+        retune = np.broadcast_to(flags, (n_trials,))
+    except ValueError:
+        raise ValueError(f"retune must be one bool or one per trial ({n_trials}), got "
+                         f"{np.shape(retune)}.") from None
+    fleet = RobotFleet(n_trials, params, seeds=seeds.astype(int).tolist(), changes=changes)
     dt = float(fleet.dt)
     n = sample_count(duration, dt)
+    reference = _setpoint_profile(setpoint, n)
     k_dist = np.array([first_sample_at(float(s), duration, dt) for s in start])
     scheme = scheme.astype(str)
     is_obs = scheme == "observer"
@@ -235,9 +307,23 @@ def fleet_closed_loop(kp: ArrayLike, ki: ArrayLike, scheme: str | ArrayLike = "n
     a1, a2, gain, _ = channel_terms(model, weights)
     u_min, u_max = (-np.inf, np.inf) if command_limits is None \
         else command_limits_u(weights, *command_limits)
-    controller = LoopController(kp, ki, np.where(is_obs, "none", scheme), horizon, a1=a1, a2=a2,
-                                gain=gain, delay=delay, u_min=u_min, u_max=u_max,
-                                n_cases=n_trials)
+    is_ad = scheme == "adaptive"
+    fed_scheme = np.where(is_obs, "none", np.where(is_ad, "predictor", scheme))
+    controller = LoopController(kp, ki, fed_scheme, horizon, a1=a1, a2=a2, gain=gain,
+                                delay=delay, u_min=u_min, u_max=u_max, n_cases=n_trials)
+    ad = np.flatnonzero(is_ad)
+    tracker = None
+    gain_rec = var_rec = None
+    if ad.size:
+        tracker = AdaptiveGain(model, ad.size, forgetting=forgetting,
+                               initial_variance=initial_variance, windup=windup,
+                               trace_limit=trace_limit, weights=weights,
+                               command_limits=(fleet.params.command_min,
+                                               fleet.params.command_max))
+        gain_rec = np.full((n, n_trials), np.nan)
+        var_rec = np.full((n, n_trials), np.nan)
+        pole = tracker.pole
+        kp_ad, ki_ad, retune_ad = kp[ad], ki[ad], retune[ad]
     observer = None
     if obs.size:
         std = fleet.params.heading_noise_rad if measurement_std is None else measurement_std
@@ -256,9 +342,21 @@ def fleet_closed_loop(kp: ArrayLike, ki: ArrayLike, scheme: str | ArrayLike = "n
                 observer.update(theta[obs])
                 theta = theta.copy()
                 theta[obs] = observer.predict(obs_h)
-            u, fed_rec[k] = controller.update(setpoint, theta)
+            if tracker is not None:
+                g_k = tracker.update(theta[ad])
+                gain_rec[k, ad] = g_k
+                var_rec[k, ad] = tracker.variance
+                # the integrator held: a1 = 1 + p, a2 = -p (AdaptiveGain's model)
+                controller.set_predictor_model(ad, 1.0 + pole, -pole, g_k)
+                if retune_ad.any():
+                    scale = np.where(retune_ad, gain / np.where(g_k == 0.0,
+                                                                np.finfo(float).tiny, g_k), 1.0)
+                    controller.set_gains(ad, kp_ad * scale, ki_ad * scale)
+            u, fed_rec[k] = controller.update(reference[k], theta)
             if observer is not None:
                 observer.push(u[obs])
+            if tracker is not None:
+                tracker.push(u[ad])
             u_rec[k] = u
             true_rec[k] = fleet.true_values()[:, 2]
             if k == n - 1:
@@ -268,5 +366,20 @@ def fleet_closed_loop(kp: ArrayLike, ki: ArrayLike, scheme: str | ArrayLike = "n
                           "horizon": np.where(is_obs, 0, controller.horizon),
                           "delay": controller.delay, "seed": seeds.astype(int)})
     cases.loc[is_obs, "horizon"] = obs_h
-    return FleetLoops(cases, np.arange(n) * dt, float(setpoint), weights, pose[:, :, 2],
-                      fed_rec, u_rec, torque_rec, pose[:, :, 0], pose[:, :, 1], true_rec)
+    return FleetLoops(cases, np.arange(n) * dt,
+                      float(reference[0]) if np.ndim(setpoint) == 0 else reference, weights,
+                      pose[:, :, 2], fed_rec, u_rec, torque_rec, pose[:, :, 0], pose[:, :, 1],
+                      true_rec, gain_rec, var_rec)
+
+
+def _setpoint_profile(setpoint, n):
+    """The set-point of every sample, ``(n,)``, from a number or a profile (checked)."""
+    values = np.asarray(setpoint, dtype=float)
+    if values.ndim == 0:
+        values = np.full(n, float(values))
+    if values.shape != (n,):
+        raise ValueError(f"setpoint must be a number or one value per sample ({n} for this "
+                         f"duration), got shape {values.shape}.")
+    if not np.isfinite(values).all():
+        raise ValueError("setpoint must be finite.")
+    return values

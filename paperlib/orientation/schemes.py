@@ -11,7 +11,11 @@ robot trials and the position controller):
     the Smith predictor (heading loops only);
 ``"observer"``
     the predictor started from an observer's filtered state
-    (:mod:`paperlib.prediction`; robot trials and position control).
+    (:mod:`paperlib.prediction`; robot trials and position control);
+``"adaptive"``
+    the predictor whose channel gain is re-estimated in the loop, with the PI
+    retuned to it (:class:`paperlib.orientation.adaptive.AdaptiveGain`; robot trials,
+    beyond the paper).
 
 Each runner accepts the subset it implements: :data:`SCHEMES` for the
 :class:`~paperlib.orientation.controller.LoopController` and every heading loop on the
@@ -26,14 +30,16 @@ __all__ = ["PATH_SCHEMES", "ROBOT_SCHEMES", "SCHEMES", "SCHEME_LABELS"]
 SCHEME_LABELS: dict[str, str] = {"none": "camera (no compensation)",
                                  "predictor": "eq. (5) predictor",
                                  "smith": "Smith predictor",
-                                 "observer": "observer predictor"}
+                                 "observer": "observer predictor",
+                                 "adaptive": "adaptive predictor"}
 
 #: Schemes of the PI loop's controller (:class:`~paperlib.orientation.controller.LoopController`).
 SCHEMES: tuple[str, ...] = ("none", "predictor", "smith")
 
-#: Schemes of the robot trials: the controller's and ``"observer"``, the predictor
-#: started from a :class:`paperlib.prediction.ThetaObserver` state.
-ROBOT_SCHEMES: tuple[str, ...] = (*SCHEMES, "observer")
+#: Schemes of the robot trials: the controller's, ``"observer"`` (the predictor
+#: started from a :class:`paperlib.prediction.ThetaObserver` state) and ``"adaptive"``
+#: (its gain re-estimated online, :class:`paperlib.orientation.adaptive.AdaptiveGain`).
+ROBOT_SCHEMES: tuple[str, ...] = (*SCHEMES, "observer", "adaptive")
 
 #: What the position controller is fed, in the order the notebooks show them.
 PATH_SCHEMES: tuple[str, ...] = ("none", "predictor", "observer")

@@ -12,6 +12,9 @@ which uses it.
 - :mod:`~paperlib.prediction.kalman`: the steady-state Kalman filter
   (:class:`ObserverPredictor`), its adapter to the orientation loop
   (:class:`ThetaObserver`) and the noise levels it assumes.
+
+The adaptive predictor's online estimate of its gain is
+:class:`paperlib.orientation.AdaptiveGain` (it needs the estimators of :mod:`paperlib.identify`).
 """
 
 from .history import InputHistory

@@ -18,8 +18,9 @@ Section 6 (control): :mod:`.robot_loops` (orientation steps of the PI loops on t
 VirtualRobot) and :mod:`.compensation` (their metrics, Fig. 10).
 
 Beyond the paper: :mod:`.tuned_trials` (any controller model tuned by one rule and
-run on the VirtualRobot) and :mod:`.whatif` (sweeps of the linear model: stability
-maps, delay mismatch, prediction noise).
+run on the VirtualRobot), :mod:`.whatif` (sweeps of the linear model: stability
+maps, delay mismatch, prediction noise) and :mod:`.online` (the robot that changes
+mid-run: recursive estimates tracking it, the adaptive loop's steps).
 """
 
 from .compensation import compensator_parting, fig10_summary, trial_metrics
@@ -44,6 +45,7 @@ from .monte_carlo import (
     derived_numbers,
     estimator_monte_carlo,
 )
+from .online import TRACK_FRACTION, gain_path, step_metrics, tracking_table
 from .records import (
     FINE_SCALE,
     WALL_FREE_SCALE,
@@ -104,8 +106,12 @@ __all__ = [
     "ROBOT_RULE",
     "STUDIES",
     "SUMMARY_METRICS",
+    "TRACK_FRACTION",
     "WALL_FREE_SCALE",
     "add_position_noise",
+    "gain_path",
+    "step_metrics",
+    "tracking_table",
     "amplitude_study",
     "best_settling",
     "bias_summary",
