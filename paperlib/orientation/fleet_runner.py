@@ -51,9 +51,10 @@ class FleetLoops:
     Attributes
     ----------
     cases : pandas.DataFrame
-        One row per trial: ``kp`` [u per rad], ``ki`` [u per rad per sample],
-        ``scheme``, ``horizon`` (the steps compensated, 0 for ``"none"``),
-        ``delay`` (the controller model's ``Dm`` [samples]) and ``seed``.
+        One row per trial: ``kp`` [u per rad], ``ki`` [u per rad per sample] (the
+        design gains; an adaptive trial retunes them), ``scheme``, ``horizon`` (the
+        steps compensated, 0 for ``"none"``), ``delay`` (the controller model's ``Dm``
+        [samples]), ``seed`` and ``retune`` (an adaptive trial that retunes its PI).
     t : numpy.ndarray
         Sample times [s], ``(n,)``.
     setpoint : float or numpy.ndarray
@@ -364,7 +365,8 @@ def fleet_closed_loop(kp: ArrayLike, ki: ArrayLike, scheme: str | ArrayLike = "n
             measurement = fleet.step_values(w1 * u, w2 * u, torque_rec[k])
     cases = pd.DataFrame({"kp": kp, "ki": ki, "scheme": scheme,
                           "horizon": np.where(is_obs, 0, controller.horizon),
-                          "delay": controller.delay, "seed": seeds.astype(int)})
+                          "delay": controller.delay, "seed": seeds.astype(int),
+                          "retune": retune & is_ad})
     cases.loc[is_obs, "horizon"] = obs_h
     return FleetLoops(cases, np.arange(n) * dt,
                       float(reference[0]) if np.ndim(setpoint) == 0 else reference, weights,
