@@ -712,3 +712,18 @@ def test_input_checks_found_in_review():
         staircase([1.0], [1.0], 10, np.nan)
     with pytest.raises(ValueError, match="retune"):
         fleet_closed_loop(0.02, 3e-5, "adaptive", duration=0.3, retune="False")
+
+
+def test_windup_per_trial_equals_one_call_per_remedy():
+    """One fleet with a remedy per trial gives each trial what a call per remedy gives."""
+    common = dict(seeds=[3, 3], duration=2.0, forgetting=0.9, initial_variance=50.0)
+    both = fleet_closed_loop(0.04, 1e-3, "adaptive", windup=[None, "constant_trace"],
+                             **common)
+    for i, remedy in enumerate((None, "constant_trace")):
+        alone = fleet_closed_loop(0.04, 1e-3, "adaptive", windup=remedy, **common)
+        np.testing.assert_array_equal(both.gain_variance[:, i], alone.gain_variance[:, 0])
+        np.testing.assert_array_equal(both.theta[:, i], alone.theta[:, 0])
+    assert np.nanmax(both.gain_variance[:, 1]) <= 50.0 * (1 + 1e-12)
+    assert np.nanmax(both.gain_variance[:, 0]) > 50.0
+    with pytest.raises(ValueError, match="windup"):
+        fleet_closed_loop(0.04, 1e-3, "adaptive", windup=[None], seeds=[1, 2], duration=0.3)

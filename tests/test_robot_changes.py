@@ -139,3 +139,16 @@ def test_fleet_with_a_schedule_is_n_robots_with_it_bit_for_bit():
             np.testing.assert_array_equal(t[:, i], np.array(truth))
         fleet.reset(start)                          # the schedule starts again
         assert fleet.params is DEFAULT_PARAMS
+
+
+def test_fleet_run_is_each_robots_run():
+    """RobotFleet.run replays commands open loop: robot i is VirtualRobot(seed_i).run."""
+    n = 120
+    u1 = np.column_stack([prbs(n, 10, hold=3, seed=s) for s in (1, 2)])
+    u2 = np.column_stack([prbs(n, 10, hold=3, seed=s + 100) for s in (1, 2)])
+    poses = RobotFleet(2, seeds=[4, 5]).run(u1, u2)
+    for i, seed in enumerate((4, 5)):
+        alone = VirtualRobot(seed=seed).run(u1[:, i], u2[:, i])
+        np.testing.assert_array_equal(poses[:, i], alone[["x", "y", "theta"]].to_numpy())
+    with pytest.raises(ValueError, match="shape"):
+        RobotFleet(2).run(np.zeros((5, 3)), np.zeros((5, 3)))

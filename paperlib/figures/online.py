@@ -65,7 +65,8 @@ def plot_gain_tracking(paths: Mapping[float, pd.Series], change_time: float,
 
 def plot_adaptive_loops(runs: Mapping[str, FleetLoops], change_time: float | None = None,
                         truth: Mapping[str, float] | None = None,
-                        variance: bool = False) -> Figure:
+                        variance: bool = False,
+                        heading_limits: tuple[float, float] | None = None) -> Figure:
     """Heading steps of the loops and the adaptive trials' gain estimate, over the seeds.
 
     Parameters
@@ -80,6 +81,9 @@ def plot_adaptive_loops(runs: Mapping[str, FleetLoops], change_time: float | Non
     variance : bool
         Add a panel with the estimate's variance ``P_k`` (log scale): median and
         largest over the seeds.
+    heading_limits : tuple of float, optional
+        Limits of the heading axis [rad]; a heading beyond them is cut (the title
+        says how far the largest goes).
 
     Returns
     -------
@@ -89,7 +93,7 @@ def plot_adaptive_loops(runs: Mapping[str, FleetLoops], change_time: float | Non
         adaptive labels; then (``variance``) ``P_k``.
     """
     rows = 3 if variance else 2
-    fig, axes = plt.subplots(rows, 1, figsize=(8.0, 2.6 * rows), sharex=True)
+    fig, axes = plt.subplots(rows, 1, figsize=(10.0, 2.6 * rows), sharex=True)
     first = next(iter(runs.values()))
     axes[0].plot(first.t, np.broadcast_to(first.setpoint, first.t.shape), color="k", lw=0.8,
                  label="set-point")
@@ -108,7 +112,8 @@ def plot_adaptive_loops(runs: Mapping[str, FleetLoops], change_time: float | Non
             continue
         g = loops.gain_estimate
         q25, q50, q75 = np.nanpercentile(g, [25, 50, 75], axis=1)
-        axes[1].fill_between(loops.t, q25, q75, color=colour, alpha=0.25, lw=0)
+        axes[1].fill_between(loops.t, q25, q75, color=colour, alpha=0.2, lw=0,
+                             label=f"{label}, 25-75 %")
         axes[1].plot(loops.t, q50, color=colour, ls=style, lw=1.0, label=f"{label}, median")
         if variance:
             p = loops.gain_variance
@@ -118,6 +123,12 @@ def plot_adaptive_loops(runs: Mapping[str, FleetLoops], change_time: float | Non
                              alpha=0.6, label=f"{label}, largest")
     _truth_lines(axes[1], truth)
     axes[0].set(ylabel="heading [rad]")
+    if heading_limits is not None:
+        axes[0].set_ylim(*heading_limits)
+        reach = [np.abs(loops.theta_true[:, 0]).max() for loops in runs.values()]
+        if max(reach) > max(np.abs(heading_limits)):
+            axes[0].set_title(f"heading axis cut at {heading_limits}; the largest reaches "
+                              f"{max(reach):.1f} rad", fontsize=8)
     axes[1].set(ylabel="gain estimate\n[rad per u]")
     if variance:
         axes[2].set(ylabel="P_k [(rad/u)^2]")
@@ -125,6 +136,6 @@ def plot_adaptive_loops(runs: Mapping[str, FleetLoops], change_time: float | Non
     for ax in axes:
         if change_time is not None:
             ax.axvline(change_time, color="0.5", lw=0.8)
-        ax.legend(fontsize=7, loc="upper left", ncol=2)
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.tight_layout()
     return fig

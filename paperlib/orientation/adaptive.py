@@ -23,6 +23,8 @@ constant trace of :mod:`paperlib.identify.recursive` (Åström and Wittenmark,
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -61,8 +63,8 @@ class AdaptiveGain:
         ``lambda`` in ``(0, 1]`` (memory about ``1 / (1 - lambda)`` samples).
     initial_variance : float
         Prior variance of the estimate ``P_0`` [(rad per u)^2].
-    windup : {None, "constant_trace"}
-        Wind-up remedy: hold ``P_k <= trace_limit``.
+    windup : {None, "constant_trace"} or sequence of them
+        Wind-up remedy: hold ``P_k <= trace_limit``; one for all loops or one per loop.
     trace_limit : float, optional
         Bound of ``P_k`` [(rad per u)^2] with the remedy; default ``initial_variance``.
     weights : tuple of float, optional
@@ -83,7 +85,8 @@ class AdaptiveGain:
 
     def __init__(self, model: RobotModel, n_cases: int, *,
                  forgetting: float = ADAPTIVE_FORGETTING,
-                 initial_variance: float = GAIN_PRIOR_VARIANCE, windup: str | None = None,
+                 initial_variance: float = GAIN_PRIOR_VARIANCE,
+                 windup: str | None | Sequence[str | None] = None,
                  trace_limit: float | None = None,
                  weights: tuple[float, float] | None = None,
                  command_limits: tuple[float, float] = (paper.COMMAND_MIN,
@@ -97,9 +100,13 @@ class AdaptiveGain:
                 and initial_variance > 0):
             raise ValueError(f"initial_variance must be a positive number [(rad per u)^2], "
                              f"got {initial_variance!r}.")
-        if windup not in WINDUP_REMEDIES:
-            raise ValueError(f"windup must be one of {list(WINDUP_REMEDIES)}, got {windup!r}.")
-        if trace_limit is not None and windup is None:
+        remedies = ([windup] * int(n_cases) if windup is None or isinstance(windup, str)
+                    else list(windup))
+        if len(remedies) != n_cases or any(r not in WINDUP_REMEDIES for r in remedies):
+            raise ValueError(f"windup must be one of {list(WINDUP_REMEDIES)} (or one per loop, "
+                             f"{n_cases}), got {windup!r}.")
+        bounded = np.array([r is not None for r in remedies])
+        if trace_limit is not None and not bounded.any():
             raise ValueError("trace_limit needs windup='constant_trace'.")
         if trace_limit is not None and not (np.isscalar(trace_limit)
                                             and np.isfinite(trace_limit) and trace_limit > 0):
@@ -113,8 +120,9 @@ class AdaptiveGain:
         self.n_cases = int(n_cases)
         self.initial_variance = float(initial_variance)
         self.windup = windup
-        self.trace_limit = (None if windup is None else
-                            float(initial_variance if trace_limit is None else trace_limit))
+        limit = float(initial_variance if trace_limit is None else trace_limit)
+        # the loops without the remedy get no bound (inf); None when no loop has one
+        self.trace_limit = (np.where(bounded, limit, np.inf) if bounded.any() else None)
         self.reset()
 
     def reset(self) -> None:

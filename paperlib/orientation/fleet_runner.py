@@ -183,7 +183,8 @@ def fleet_closed_loop(kp: ArrayLike, ki: ArrayLike, scheme: str | ArrayLike = "n
                       changes: Sequence[tuple[float, Mapping[str, Any]]] | None = None,
                       forgetting: float = ADAPTIVE_FORGETTING,
                       initial_variance: float = GAIN_PRIOR_VARIANCE,
-                      windup: str | None = None, trace_limit: float | None = None,
+                      windup: str | None | Sequence[str | None] = None,
+                      trace_limit: float | None = None,
                       retune: bool | ArrayLike = True) -> FleetLoops:
     """Orientation loops on the VirtualRobot, ``N`` trials at once on a :class:`RobotFleet`.
 
@@ -239,9 +240,10 @@ def fleet_closed_loop(kp: ArrayLike, ki: ArrayLike, scheme: str | ArrayLike = "n
     forgetting, initial_variance, windup, trace_limit
         The estimator of the ``"adaptive"`` trials
         (:class:`~paperlib.orientation.adaptive.AdaptiveGain`): forgetting factor [-],
-        prior variance [(rad per u)^2], wind-up remedy (None or ``"constant_trace"``)
-        and its bound. It regresses on the commands as the robot received them
-        (whole units within the robot's own command range, whatever ``command_limits``).
+        prior variance [(rad per u)^2], wind-up remedy (None or ``"constant_trace"``, one
+        for all trials or one per trial) and its bound. It regresses on the commands as
+        the robot received them (whole units within the robot's own command range,
+        whatever ``command_limits``).
     retune : bool or array_like of bool
         ``"adaptive"`` trials (one for all or one per trial): scale ``Kp`` and
         ``Ki`` by ``g0 / g_k`` (certainty equivalence: the loop gain ``Kp g`` stays
@@ -316,6 +318,12 @@ def fleet_closed_loop(kp: ArrayLike, ki: ArrayLike, scheme: str | ArrayLike = "n
     tracker = None
     gain_rec = var_rec = None
     if ad.size:
+        if not (windup is None or isinstance(windup, str)):
+            remedies = list(windup)
+            if len(remedies) != n_trials:
+                raise ValueError(f"windup must be one remedy or one per trial ({n_trials}), "
+                                 f"got {len(remedies)}.")
+            windup = [remedies[i] for i in ad]
         tracker = AdaptiveGain(model, ad.size, forgetting=forgetting,
                                initial_variance=initial_variance, windup=windup,
                                trace_limit=trace_limit, weights=weights,

@@ -287,6 +287,43 @@ class RobotFleet:
         self._measurement = self._receive()
         return self._measurement.copy()
 
+    def run(self, u1: ArrayLike, u2: ArrayLike, initial: ArrayLike | None = None
+            ) -> np.ndarray:
+        """Open-loop experiments on every robot: :meth:`reset`, then a step per sample.
+
+        The fleet's :meth:`paperlib.robot.VirtualRobot.run`: robot ``i`` of the result
+        is ``VirtualRobot(params, seed=seeds[i], changes=changes).run(u1[:, i], u2[:, i])``
+        (its ``x, y, theta`` columns).
+
+        Parameters
+        ----------
+        u1, u2 : array_like
+            Commands of the right and left motors [command units], shape ``(n, N)``
+            (or ``(n,)``, the same for every robot); row ``k`` is sent at sample ``k``.
+        initial : array_like, optional
+            Initial poses, as :meth:`reset`.
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape ``(n, N, 3)``: the measurement ``x, y`` [px], ``theta`` [rad] at each
+            sample, so row ``k`` responds to the commands of row ``k - d``.
+        """
+        u1 = np.asarray(u1, dtype=float)
+        u2 = np.asarray(u2, dtype=float)
+        if u1.ndim == 1:
+            u1 = np.broadcast_to(u1[:, None], (u1.size, self.n))
+        if u2.ndim == 1:
+            u2 = np.broadcast_to(u2[:, None], (u2.size, self.n))
+        if u1.shape != u2.shape or u1.shape[1:] != (self.n,) or u1.shape[0] == 0:
+            raise ValueError(f"u1 and u2 must have shape (n, {self.n}) (or (n,)), got "
+                             f"{u1.shape} and {u2.shape}.")
+        poses = np.empty((u1.shape[0], self.n, 3))
+        poses[0] = self.reset(initial)
+        for k in range(u1.shape[0] - 1):
+            poses[k + 1] = self.step_values(u1[k], u2[k])
+        return poses
+
     def true_values(self) -> np.ndarray:
         """Actual poses now, without camera delay or noise: ``(n, 3)``, ``x, y`` [px], ``theta``.
 
