@@ -24,7 +24,9 @@ practical issues of implementation):
 with forgetting ``lambda < 1`` and regressors that stop exciting, ``P`` grows
 like ``lambda^-k`` in the unexcited directions; after each update the
 covariance is scaled down, ``P <- P * trace_limit / trace(P)``, whenever its
-trace exceeds ``trace_limit``.
+trace exceeds ``trace_limit``. (Their constant-trace algorithm rescales ``P`` to a
+constant trace at every step; this form only bounds it, so a well-excited
+estimator runs as plain RLS.)
 """
 
 from collections.abc import Sequence
