@@ -1,7 +1,8 @@
 """The orientation loop of sections 4-6: the compensation schemes, the PI controller with
 and without compensation, the plants it drives, tables of cases, the runners (one loop,
 a batch of cases, a fleet of robots), metrics, stability and critical gains, poles and
-margins, the root-locus maps of Figs. 6-7, and tuning.
+margins, the root-locus maps of Figs. 6-7, and tuning; beyond the paper, the adaptive
+predictor's online estimate of its gain (``adaptive``).
 """
 
 from .adaptive import ADAPTIVE_FORGETTING, GAIN_PRIOR_VARIANCE, AdaptiveGain
